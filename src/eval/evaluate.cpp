@@ -33,6 +33,7 @@ void EvalOptions::Check() const {
   }
   association.Check();
   kitti.Check();
+  core::CheckSection("loops", loops);
 }
 
 EvalResult Evaluate(const io::Trajectory& gt, const io::Trajectory& est, Pairing pairing,

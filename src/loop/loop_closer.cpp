@@ -9,6 +9,7 @@
 #include <unordered_set>
 
 #include "hdpv/core/error.h"
+#include "hdpv/tracking/projection_matcher.h"
 
 #ifndef HDPV_DATA_DIR
 #define HDPV_DATA_DIR "data"
@@ -36,7 +37,9 @@ void LoopEssentialGraphOptions::Check() const {
 LoopClosingOptions::LoopClosingOptions() {
   // Precision first: more inliers than the plain RANSAC default, and the
   // metric-depth scale kept close to 1.
-  ransac.min_inliers = 30;
+  // The 3D-3D stage only proposes (few query features have depth); the
+  // projection check over the whole panorama accepts.
+  ransac.min_inliers = 10;
   ransac.min_inlier_ratio = 0.3;
   ransac.min_scale = 0.9;
   ransac.max_scale = 1.1;
@@ -50,11 +53,16 @@ LoopClosingOptions::LoopClosingOptions() {
 void LoopClosingOptions::Check() const {
   core::CheckOption(direct_index_levels_up >= 0, "direct_index_levels_up", "must be >= 0");
   core::CheckOption(min_score >= 0 && min_score <= 1, "min_score", "must be in [0, 1]");
+  core::CheckOption(covisible_min_weight >= 1, "covisible_min_weight", "must be >= 1");
   core::CheckOption(exclude_recent_keyframes >= 0, "exclude_recent_keyframes", "must be >= 0");
   core::CheckOption(min_time_gap_s >= 0, "min_time_gap_s", "must be >= 0");
   core::CheckOption(cooldown_keyframes >= 0, "cooldown_keyframes", "must be >= 0");
   core::CheckOption(candidate_group_size >= 1, "candidate_group_size", "must be >= 1");
   core::CheckOption(max_verified >= 1, "max_verified", "must be >= 1");
+  core::CheckOption(spatial_candidates >= 0, "spatial_candidates", "must be >= 0");
+  core::CheckOption(spatial_radius_m >= 0, "spatial_radius_m", "must be >= 0");
+  core::CheckOption(spatial_radius_fraction >= 0, "spatial_radius_fraction", "must be >= 0");
+  core::CheckOption(prior_radius_scale >= 1, "prior_radius_scale", "must be >= 1");
   database.Check();
   consistency.Check();
   core::CheckOption(max_hamming > 0 && max_hamming <= 256, "max_hamming", "must be in (0, 256]");
@@ -63,6 +71,14 @@ void LoopClosingOptions::Check() const {
   ransac.Check();
   core::CheckOption(max_rotation_deg >= 0 && max_rotation_deg <= 180, "max_rotation_deg",
                     "must be in [0, 180]");
+  core::CheckOption(projection_radius_px > 0, "projection_radius_px", "must be > 0");
+  core::CheckOption(projection_max_hamming > 0 && projection_max_hamming <= 256, "projection_max_hamming",
+                    "must be in (0, 256]");
+  core::CheckOption(projection_ratio > 0 && projection_ratio <= 1, "projection_ratio", "must be in (0, 1]");
+  core::CheckOption(min_pose_inliers >= 6, "min_pose_inliers", "must be >= 6");
+  core::CheckSection("pose", pose);
+  core::CheckOption(max_correction_m >= 0, "max_correction_m", "must be >= 0");
+  core::CheckOption(max_correction_fraction >= 0, "max_correction_fraction", "must be >= 0");
   pose_graph.Check();
   ba.Check();
   core::CheckOption(max_time_s >= 0, "max_time_s", "must be >= 0");
@@ -76,6 +92,70 @@ Vocabulary LoadVocabulary(const LoopClosingOptions& options) {
   const std::filesystem::path path =
       options.vocabulary.empty() ? DefaultVocabularyPath() : std::filesystem::path(options.vocabulary);
   return Vocabulary::Load(path);  // InputError naming the file
+}
+
+
+// Path length along the keyframes (by time) from a to b.
+double PathLength(const mapping::Map& map, KeyframeId a, KeyframeId b) {
+  double ta = map.keyframe(a).timestamp_s, tb = map.keyframe(b).timestamp_s;
+  if (ta > tb) std::swap(ta, tb);
+  std::vector<std::pair<double, Eigen::Vector3d>> centres;
+  for (const auto& [id, k] : map.keyframes()) {
+    if (k.timestamp_s >= ta && k.timestamp_s <= tb) centres.emplace_back(k.timestamp_s, k.CentreInWorld());
+  }
+  std::sort(centres.begin(), centres.end(), [](const auto& x, const auto& y) { return x.first < y.first; });
+  double len = 0;
+  for (size_t i = 1; i < centres.size(); ++i) len += (centres[i].second - centres[i - 1].second).norm();
+  return len;
+}
+
+// The projection check (see LoopClosingOptions): from v.candidate_from_query
+// (the RANSAC hypothesis) to an accepted rigid loop with its 2D-3D inliers.
+LoopVerification CheckByProjection(const mapping::Map& map, KeyframeId query, KeyframeId candidate,
+                                   const std::vector<LandmarkId>& landmarks, const LoopClosingOptions& options,
+                                   LoopVerification v, double radius_scale = 1.0) {
+  const mapping::Keyframe& q = map.keyframe(query);
+  const mapping::Keyframe& c = map.keyframe(candidate);
+  const geometry::Sim3d hyp = v.candidate_from_query.Inverse() * geometry::Sim3d(c.cam_from_world);
+  const geometry::Rigid3d guess(hyp.rotation.normalized(), hyp.translation / hyp.scale);
+
+  mapping::Keyframe probe = q;  // the query with its features, matched to the loop's landmarks only
+  std::fill(probe.landmarks.begin(), probe.landmarks.end(), LandmarkId());
+  probe.cam_from_world = guess;
+  tracking::ProjectionMatchOptions mo;
+  mo.radius_px = radius_scale * options.projection_radius_px * q.camera.width() / 1024.0;
+  mo.max_hamming = options.projection_max_hamming;
+  mo.ratio = options.projection_ratio;
+  const optim::PoseOptimizer optimizer(options.pose);
+  int matches = 0;
+  int inliers = tracking::SearchAndOptimizePose(map, landmarks, guess, mo, optimizer, &probe, &matches);
+  if (inliers >= options.min_pose_inliers) {
+    // Again from the optimised pose, in a tighter window: keeps the inliers
+    // and adds what the hypothesis put too far off.
+    mo.radius_px /= 3;
+    const geometry::Rigid3d refined = probe.cam_from_world;
+    inliers = tracking::SearchAndOptimizePose(map, landmarks, refined, mo, optimizer, &probe, &matches);
+  }
+  v.pose_inliers = inliers;
+  if (inliers < options.min_pose_inliers) {
+    v.reason = "projection check: " + std::to_string(inliers) + " pose inliers < min_pose_inliers " +
+               std::to_string(options.min_pose_inliers);
+    return v;
+  }
+  const double moved = (probe.CentreInWorld() - q.CentreInWorld()).norm();
+  const double allowed =
+      options.max_correction_m + options.max_correction_fraction * PathLength(map, candidate, query);
+  if (moved > allowed) {
+    v.reason = "implausible correction: " + std::to_string(moved) + " m > " + std::to_string(allowed) + " m";
+    return v;
+  }
+  v.candidate_from_query = geometry::Sim3d(c.cam_from_world) * geometry::Sim3d(probe.cam_from_world).Inverse();
+  v.matches.clear();
+  for (int f = 0; f < probe.NumFeatures(); ++f) {
+    if (probe.landmarks[f].Valid()) v.matches.emplace_back(f, probe.landmarks[f]);
+  }
+  v.accepted = true;
+  return v;
 }
 
 }  // namespace
@@ -110,14 +190,14 @@ const LoopCloser::Indexed& LoopCloser::Index(const mapping::Map& map, KeyframeId
   return indexed_.emplace(kf, std::move(ix)).first->second;
 }
 
-std::vector<KeyframeId> LoopCloser::DetectCandidates(const mapping::Map& map, KeyframeId kf,
-                                                     LoopResult* result) {
+std::vector<std::pair<KeyframeId, bool>> LoopCloser::DetectCandidates(const mapping::Map& map, KeyframeId kf,
+                                                                      LoopResult* result) {
   const mapping::Keyframe& q = map.keyframe(kf);
   const BowVector& bow = Index(map, kf).bow;
 
   std::unordered_set<KeyframeId> exclude{kf};
   double min_score = options_.min_score;
-  for (const auto& [n, w] : map.Covisible(kf)) {
+  for (const auto& [n, w] : map.Covisible(kf, options_.covisible_min_weight)) {
     exclude.insert(n);
     if (options_.covisible_min_score && database_.Contains(n)) {
       min_score = std::min(min_score == options_.min_score ? 1.0 : min_score,
@@ -146,11 +226,42 @@ std::vector<KeyframeId> LoopCloser::DetectCandidates(const mapping::Map& map, Ke
   }
   const std::vector<KeyframeId> consistent = consistency_.Update(groups);
   // Best score first (found is ordered by score).
-  std::vector<KeyframeId> out;
+  std::vector<std::pair<KeyframeId, bool>> out;
   for (const LoopCandidate& c : found) {
     if (std::find(consistent.begin(), consistent.end(), c.keyframe) != consistent.end()) {
-      out.push_back(c.keyframe);
+      out.emplace_back(c.keyframe, false);
       if (!result->bow_score) result->bow_score = c.score;
+    }
+  }
+  if (options_.spatial_candidates > 0) {
+    // Path length from each keyframe to the query along the keyframes by time.
+    std::vector<std::pair<double, KeyframeId>> by_time;
+    for (const auto& [id, k] : map.keyframes()) {
+      if (k.timestamp_s <= q.timestamp_s) by_time.emplace_back(k.timestamp_s, id);
+    }
+    std::sort(by_time.begin(), by_time.end());
+    std::vector<std::pair<double, KeyframeId>> near;  // (BoW score, keyframe)
+    double path = 0;
+    for (size_t i = by_time.size(); i-- > 0;) {
+      const KeyframeId id = by_time[i].second;
+      if (i + 1 < by_time.size()) {
+        path += (map.keyframe(id).CentreInWorld() - map.keyframe(by_time[i + 1].second).CentreInWorld()).norm();
+      }
+      if (exclude.count(id) || !database_.Contains(id)) continue;
+      const double d = (map.keyframe(id).CentreInWorld() - q.CentreInWorld()).norm();
+      if (d > options_.spatial_radius_m + options_.spatial_radius_fraction * path) continue;
+      near.emplace_back(ScoreL1(bow, Index(map, id).bow), id);
+    }
+    std::sort(near.begin(), near.end(), [](const auto& a, const auto& b) {
+      return a.first > b.first || (a.first == b.first && a.second < b.second);
+    });
+    int added = 0;
+    for (const auto& [score, id] : near) {
+      if (added >= options_.spatial_candidates) break;
+      if (std::any_of(out.begin(), out.end(), [&](const auto& o) { return o.first == id; })) continue;
+      out.emplace_back(id, true);
+      if (!result->bow_score) result->bow_score = score;
+      ++added;
     }
   }
   return out;
@@ -159,15 +270,24 @@ std::vector<KeyframeId> LoopCloser::DetectCandidates(const mapping::Map& map, Ke
 LoopVerification VerifyLoopCandidate(const mapping::Map& map, const Vocabulary& vocabulary,
                                      KeyframeId query, const FeatureVector& query_features,
                                      KeyframeId candidate, const LoopClosingOptions& options,
-                                     std::uint64_t seed) {
+                                     std::uint64_t seed, bool from_pose_prior) {
   LoopVerification v;
   v.candidate = candidate;
   const mapping::Keyframe& q = map.keyframe(query);
   const mapping::Keyframe& c = map.keyframe(candidate);
 
-  // The candidate group's landmarks, each once.
+  // The candidate group's landmarks, each once. Members on the query's side
+  // of the loop (covisible with it, or close in time) are left out: their
+  // landmarks carry the query side's drift and would pull the check towards
+  // the uncorrected pose.
+  std::unordered_set<KeyframeId> query_side;
+  for (const auto& [n, w] : map.Covisible(query, options.covisible_min_weight)) query_side.insert(n);
   std::vector<KeyframeId> group{candidate};
-  for (KeyframeId n : map.BestCovisible(candidate, options.candidate_group_size - 1)) group.push_back(n);
+  for (KeyframeId n : map.BestCovisible(candidate, options.candidate_group_size - 1)) {
+    if (query_side.count(n)) continue;
+    if (std::abs(map.keyframe(n).timestamp_s - q.timestamp_s) < options.min_time_gap_s) continue;
+    group.push_back(n);
+  }
   std::vector<LandmarkId> lms;
   std::unordered_set<LandmarkId> seen;
   for (KeyframeId g : group) {
@@ -178,6 +298,15 @@ LoopVerification VerifyLoopCandidate(const mapping::Map& map, const Vocabulary& 
       lms.push_back(l);
     }
   }
+  // Spatial candidates without a 3D-3D hypothesis: the current estimate is one.
+  auto from_estimate = [&](LoopVerification w) {
+    const std::string why = w.reason;
+    w.candidate_from_query = geometry::Sim3d(c.cam_from_world) * geometry::Sim3d(q.cam_from_world).Inverse();
+    w.scale = 1;
+    w = CheckByProjection(map, query, candidate, lms, options, std::move(w), options.prior_radius_scale);
+    if (!w.accepted) w.reason = why + "; from the estimate: " + w.reason;
+    return w;
+  };
   if (lms.empty()) {
     v.reason = "candidate group has no landmarks";
     return v;
@@ -238,7 +367,7 @@ LoopVerification VerifyLoopCandidate(const mapping::Map& map, const Vocabulary& 
     // the sample revisit most do (features outside the tilted LiDAR's cover).
     v.reason = "too few matches (" + std::to_string(v.num_matches) + " with 3D of " +
                std::to_string(pairs.size()) + " descriptor matches)";
-    return v;
+    return from_pose_prior ? from_estimate(std::move(v)) : v;
   }
   Sim3RansacOptions ro = options.ransac;
   ro.seed = options.ransac.seed + seed * 1000003ull + query.value;
@@ -249,7 +378,7 @@ LoopVerification VerifyLoopCandidate(const mapping::Map& map, const Vocabulary& 
   v.candidate_from_query = r.b_from_a;
   if (!r.accepted) {
     v.reason = "Sim(3) rejected: " + r.reason;
-    return v;
+    return from_pose_prior ? from_estimate(std::move(v)) : v;
   }
   if (options.max_rotation_deg > 0) {
     const double deg = Eigen::AngleAxisd(r.b_from_a.rotation).angle() * 180.0 / M_PI;
@@ -258,13 +387,7 @@ LoopVerification VerifyLoopCandidate(const mapping::Map& map, const Vocabulary& 
       return v;
     }
   }
-  std::vector<std::pair<int, LandmarkId>> inliers;
-  for (size_t i = 0; i < v.matches.size(); ++i) {
-    if (r.inliers[i]) inliers.push_back(v.matches[i]);
-  }
-  v.matches = std::move(inliers);
-  v.accepted = true;
-  return v;
+  return CheckByProjection(map, query, candidate, lms, options, std::move(v));
 }
 
 LoopResult LoopCloser::Process(mapping::Map* map, KeyframeId kf) {
@@ -283,7 +406,7 @@ LoopResult LoopCloser::Process(mapping::Map* map, KeyframeId kf) {
     for (const BowEntry& e : ix.bow) k.bow[static_cast<int>(e.word)] = e.weight;
   }
 
-  std::vector<KeyframeId> candidates;
+  std::vector<std::pair<KeyframeId, bool>> candidates;
   ++since_last_loop_;
   if (since_last_loop_ <= options_.cooldown_keyframes) {
     result.reason = "cooling down after a closure";
@@ -298,20 +421,27 @@ LoopResult LoopCloser::Process(mapping::Map* map, KeyframeId kf) {
   while (static_cast<int>(recent_.size()) > options_.exclude_recent_keyframes) recent_.pop_front();
 
   int verified = 0;
-  for (KeyframeId c : candidates) {
-    if (verified >= options_.max_verified) break;
+  int verified_spatial = 0;
+  for (const auto& [c, spatial] : candidates) {
+    if (!spatial && verified >= options_.max_verified) continue;
+    if (spatial && verified_spatial >= options_.spatial_candidates) break;
     if (options_.max_time_s > 0 && Seconds(t0) > options_.max_time_s) {
       result.reason = "max_time_s reached before verification";
       break;
     }
-    ++verified;
+    ++(spatial ? verified_spatial : verified);
     result.detected = true;
     const LoopVerification v =
-        VerifyLoopCandidate(*map, vocabulary_, kf, indexed_.at(kf).features, c, options_, seed_);
-    if (!v.accepted && v.num_inliers < result.inliers && result.candidate.Valid()) continue;
+        VerifyLoopCandidate(*map, vocabulary_, kf, indexed_.at(kf).features, c, options_, seed_, spatial);
+    if (!v.accepted && result.candidate.Valid() &&
+        std::make_pair(v.pose_inliers, v.num_inliers) < std::make_pair(result.pose_inliers, result.inliers)) {
+      continue;
+    }
     result.candidate = c;
     result.matches = v.num_matches;
     result.inliers = v.num_inliers;
+    result.pose_inliers = v.pose_inliers;
+    result.candidate_from_query = v.candidate_from_query;
     result.scale = v.scale;
     result.rms_m = v.rms_m;
     result.reason = v.reason;

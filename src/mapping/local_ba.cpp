@@ -1,6 +1,9 @@
 #include "hdpv/mapping/local_ba.h"
 
 #include <algorithm>
+#include <limits>
+
+#include <algorithm>
 #include <unordered_map>
 
 namespace hdpv::mapping {
@@ -9,6 +12,7 @@ void LocalBAOptions::Check() const {
   core::CheckOption(max_window_keyframes >= 0, "max_window_keyframes", "must be >= 0");
   core::CheckOption(min_shared >= 1, "min_shared", "must be >= 1");
   core::CheckOption(max_fixed_keyframes >= 0, "max_fixed_keyframes", "must be >= 0");
+  core::CheckOption(max_landmark_range_m >= 0, "max_landmark_range_m", "must be >= 0");
   solver.Check();
 }
 
@@ -99,7 +103,15 @@ LocalBAStats RunLocalBundleAdjustment(Map& map, KeyframeId kf_id, const LocalBAO
   }
   for (LandmarkId id : window.landmarks) {
     const Landmark* lm = map.FindLandmark(id);
-    if (lm && lm->observations.empty()) {
+    bool too_far = false;
+    if (lm && options.max_landmark_range_m > 0) {
+      double nearest = std::numeric_limits<double>::infinity();
+      for (const Observation& o : lm->observations) {
+        nearest = std::min(nearest, (map.keyframe(o.keyframe).CentreInWorld() - lm->p_in_world).norm());
+      }
+      too_far = !lm->observations.empty() && nearest > options.max_landmark_range_m;
+    }
+    if (lm && (lm->observations.empty() || too_far)) {
       map.EraseLandmark(id);
       ++stats.landmarks_erased;
     } else if (lm) {

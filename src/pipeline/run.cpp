@@ -112,6 +112,16 @@ RunSummary RunSlam(const RunRequest& request) {
     }
   });
   if (options.output.write_map) WriteMapPly(out.File("map.ply"), slam.map());
+  if (options.loop_closing.enabled) {
+    core::WriteFileAtomically(out.File("loops.csv"), [&](std::ostream& o) {
+      o << "query_frame,candidate_frame,closed,bow_score,inliers_3d,pose_inliers,scale,correction_m,time_s,reason\n";
+      for (const auto& l : slam.loop_records()) {
+        o << l.attempt.query_frame << "," << l.attempt.candidate_frame << "," << (l.attempt.closed ? 1 : 0) << ","
+          << Num(l.bow_score) << "," << l.inliers << "," << l.pose_inliers << "," << Num(l.scale) << ","
+          << Num(l.correction_m) << "," << Num(l.time_s) << ",\"" << l.reason << "\"\n";
+      }
+    });
+  }
 
   RunSummary summary;
   summary.frames = dataset.size();
@@ -165,6 +175,13 @@ RunSummary RunSlam(const RunRequest& request) {
     json << (i ? ", " : "") << "\"" << stage_ms[i].first << "\": " << Num(stage_ms[i].second, 4);
   }
   json << "}";
+  std::optional<eval::LoopEvalResult> loop_ev;
+  if (ev && options.loop_closing.enabled) {
+    std::vector<eval::LoopAttempt> attempts;
+    for (const auto& l : slam.loop_records()) attempts.push_back(l.attempt);
+    loop_ev = eval::EvaluateLoops(dataset.GroundTruthPoses(), attempts, options.evaluation.loops);
+    json << ",\n  \"loop_evaluation\": " << eval::ToJson(*loop_ev);
+  }
   if (ev) json << ",\n  \"evaluation\": " << eval::ToJson(*ev);
   json << "\n}\n";
   core::WriteFileAtomically(out.File("metrics.json"), [&](std::ostream& o) { o << json.str(); });
@@ -191,6 +208,15 @@ RunSummary RunSlam(const RunRequest& request) {
                     std::to_string(a.updated_policy_a) + " / " + std::to_string(a.updated_policy_b)},
                    {"loops detected / closed",
                     std::to_string(st.loops_detected) + " / " + std::to_string(st.loops_closed)},
+                   {"true revisits closed (same / opposite / crossing direction), false closures",
+                    loop_ev ? std::to_string(loop_ev->EventsClosed(eval::RevisitKind::kSame)) + "/" +
+                                  std::to_string(loop_ev->Events(eval::RevisitKind::kSame)) + " / " +
+                                  std::to_string(loop_ev->EventsClosed(eval::RevisitKind::kOpposite)) + "/" +
+                                  std::to_string(loop_ev->Events(eval::RevisitKind::kOpposite)) + " / " +
+                                  std::to_string(loop_ev->EventsClosed(eval::RevisitKind::kCrossing)) + "/" +
+                                  std::to_string(loop_ev->Events(eval::RevisitKind::kCrossing)) + ", " +
+                                  std::to_string(loop_ev->FalseClosures())
+                            : std::string("loop closing off")},
                    {"wall time (s), fps", Num(summary.wall_s, 4) + ", " + Num(summary.fps, 4)},
                    {"peak memory (MB)", Num(PeakRssMb(), 4)}};
     rin.stage_ms = stage_ms;

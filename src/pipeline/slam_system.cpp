@@ -166,17 +166,37 @@ void SlamSystem::CloseLoops(KeyframeId kf, FrameRecord* record, StageTimes* time
   stats_.loops_closed = loop_closer_->loops_closed();
   stats_.loop_s = loop_closer_->total_time_s();
   if (r.detected) {
-    HDPV_LOG_INFO("frame {}: loop {} keyframe {} -> {} (score {:.3f}, {} inliers, scale {:.4f}, moved {:.2f} m){}{}",
+    LoopRecord rec;
+    rec.attempt.query_frame = static_cast<int>(map_.keyframe(kf).frame.value);
+    if (const mapping::Keyframe* c = map_.FindKeyframe(r.candidate)) {
+      rec.attempt.candidate_frame = static_cast<int>(c->frame.value);
+    }
+    rec.attempt.closed = r.closed;
+    rec.attempt.candidate_from_query = geometry::Rigid3d(r.candidate_from_query.rotation.normalized(),
+                                                         r.candidate_from_query.translation);
+    rec.bow_score = r.bow_score;
+    rec.inliers = r.inliers;
+    rec.pose_inliers = r.pose_inliers;
+    rec.scale = r.scale;
+    rec.correction_m = r.correction_m;
+    rec.time_s = r.time_s;
+    rec.reason = r.reason;
+    loop_records_.push_back(rec);
+    HDPV_LOG_INFO("frame {}: loop {} keyframe {} -> {} (score {:.3f}, {} 3D inliers, {} pose inliers, scale {:.4f}, "
+                  "moved {:.2f} m){}{}",
                   record->id.value, r.closed ? "closed" : "rejected", r.query.value, r.candidate.value, r.bow_score,
-                  r.inliers, r.scale, r.correction_m, r.reason.empty() ? "" : ": ", r.reason);
+                  r.inliers, r.pose_inliers, r.scale, r.correction_m, r.reason.empty() ? "" : ": ", r.reason);
   }
   if (!r.closed) return;
   // The keyframe moved: move the motion model with it, so the next
-  // prediction starts from the corrected pose.
+  // prediction starts from the corrected pose. last_ still holds the frame
+  // before this one (ProcessFrame shifts it into prev_ afterwards): it is
+  // re-based into the corrected world, or the velocity would carry the
+  // whole correction as one frame's motion.
   const geometry::Rigid3d after = map_.keyframe(kf).cam_from_world;
   const geometry::Rigid3d world_old_from_new = before.Inverse() * after;
   record->cam_from_world = after;
-  if (prev_) prev_->second = prev_->second * world_old_from_new;
+  if (last_) last_->second = last_->second * world_old_from_new;
 }
 
 void SlamSystem::SkipFrame(size_t index, double timestamp_s) {
@@ -213,6 +233,10 @@ void SlamSystem::ProcessFrame(const io::Frame& frame, double load_ms) {
     const tracking::TrackResult tr = tracker_.Track(&map_, reference_, frames_since_keyframe_, &current);
     times.tracking = sw.ElapsedMs();
     record.inliers = tr.inliers;
+    if (tr.recovery_yaw_deg != 0) {
+      HDPV_LOG_INFO("frame {}: tracked from a guess yawed by {:.0f} deg ({} inliers)", frame.index,
+                    tr.recovery_yaw_deg, tr.inliers);
+    }
     if (!tr.ok) {
       // Lost: start a new map segment here, continuing from the predicted
       // pose so the trajectory stays in one frame (with the drift of one

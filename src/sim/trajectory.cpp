@@ -39,12 +39,21 @@ VehicleTrajectory::VehicleTrajectory(const std::vector<Eigen::Vector2d>& centre,
   std::vector<Eigen::Vector2d> c;
   std::vector<double> cp;
   Resample(centre, p0, ds_, &c, &cp);
-  // 2. Round the corners: Gaussian smoothing (sigma 3.5 m), ends held.
-  const int half = static_cast<int>(3 * 3.5 / ds_);
-  std::vector<double> w(2 * half + 1);
-  for (int k = -half; k <= half; ++k) w[k + half] = std::exp(-0.5 * std::pow(k * ds_ / 3.5, 2));
-  std::vector<Eigen::Vector2d> sm(c.size());
+  // 2. Offset into the right lane, then round the corners (Gaussian, sigma
+  // 4.5 m, ends held). Offsetting first gives left and right turns the same
+  // radius (~5.5 m for a right angle; offsetting the smoothed line would
+  // shrink right turns to ~2 m, sharper than a car can drive).
   const int n = static_cast<int>(c.size());
+  std::vector<Eigen::Vector2d> lane(n);
+  for (int i = 0; i < n; ++i) {
+    const Eigen::Vector2d d = (c[std::min(n - 1, i + 1)] - c[std::max(0, i - 1)]).normalized();
+    lane[i] = c[i] + o.lane_offset_m * Eigen::Vector2d(d.y(), -d.x());
+  }
+  constexpr double kSigma = 4.5;
+  const int half = static_cast<int>(3 * kSigma / ds_);
+  std::vector<double> w(2 * half + 1);
+  for (int k = -half; k <= half; ++k) w[k + half] = std::exp(-0.5 * std::pow(k * ds_ / kSigma, 2));
+  std::vector<Eigen::Vector2d> sm(n);
   for (int i = 0; i < n; ++i) {
     Eigen::Vector2d acc = Eigen::Vector2d::Zero();
     double wsum = 0;
@@ -52,23 +61,17 @@ VehicleTrajectory::VehicleTrajectory(const std::vector<Eigen::Vector2d>& centre,
       // Point reflection at the ends keeps the end tangents.
       int j = i + k;
       Eigen::Vector2d q;
-      if (j < 0) q = 2 * c[0] - c[std::min(n - 1, -j)];
-      else if (j >= n) q = 2 * c[n - 1] - c[std::max(0, 2 * (n - 1) - j)];
-      else q = c[j];
+      if (j < 0) q = 2 * lane[0] - lane[std::min(n - 1, -j)];
+      else if (j >= n) q = 2 * lane[n - 1] - lane[std::max(0, 2 * (n - 1) - j)];
+      else q = lane[j];
       acc += w[k + half] * q;
       wsum += w[k + half];
     }
     sm[i] = acc / wsum;
   }
-  // 3. Offset into the right lane.
-  std::vector<Eigen::Vector2d> lane(n);
-  for (int i = 0; i < n; ++i) {
-    const Eigen::Vector2d d = (sm[std::min(n - 1, i + 1)] - sm[std::max(0, i - 1)]).normalized();
-    lane[i] = sm[i] + o.lane_offset_m * Eigen::Vector2d(d.y(), -d.x());
-  }
   std::vector<Eigen::Vector2d> path;
   std::vector<double> orig;
-  Resample(lane, cp, ds_, &path, &orig);
+  Resample(sm, cp, ds_, &path, &orig);
   const int m = static_cast<int>(path.size());
   s_.resize(m);
   x_.resize(m);

@@ -99,4 +99,37 @@ ProjectionMatchStats MatchByProjection(const mapping::Map& map, const std::vecto
   return stats;
 }
 
+int SearchAndOptimizePose(const mapping::Map& map, const std::vector<LandmarkId>& landmarks,
+                          const geometry::Rigid3d& guess, const ProjectionMatchOptions& match,
+                          const optim::PoseOptimizer& optimizer, mapping::Keyframe* frame, int* matches) {
+  const FeatureGrid grid(*frame);
+  std::vector<int> dist;
+  MatchByProjection(map, landmarks, guess, grid, match, frame, &dist);
+
+  std::vector<optim::PoseObservation> obs;
+  std::vector<int> feature_of;
+  for (int i = 0; i < frame->NumFeatures(); ++i) {
+    const LandmarkId id = frame->landmarks[i];
+    if (!id.Valid()) continue;
+    optim::PoseObservation o;
+    o.p_in_world = map.landmark(id).p_in_world;
+    o.bearing = frame->bearings[i];
+    o.sigma_rad = map.BearingSigma(*frame, i);
+    o.range_m = frame->ranges[i];
+    obs.push_back(o);
+    feature_of.push_back(i);
+  }
+  *matches = static_cast<int>(obs.size());
+  const optim::PoseResult r = optimizer.Optimize(guess, obs);
+  if (!r.ok()) {
+    std::fill(frame->landmarks.begin(), frame->landmarks.end(), LandmarkId());
+    return r.num_inliers;
+  }
+  frame->cam_from_world = r.cam_from_world;
+  for (size_t k = 0; k < obs.size(); ++k) {
+    if (!r.inliers[k]) frame->landmarks[feature_of[k]] = LandmarkId();
+  }
+  return r.num_inliers;
+}
+
 }  // namespace hdpv::tracking

@@ -1,6 +1,7 @@
 #include "hdpv/tracking/tracker.h"
 
 #include <algorithm>
+#include <cmath>
 
 namespace hdpv::tracking {
 
@@ -13,6 +14,10 @@ void TrackerOptions::Check() const {
   CheckOption(ratio > 0 && ratio <= 1, "ratio", "must be in (0, 1]");
   CheckOption(local_map_keyframes >= 1, "local_map_keyframes", "must be >= 1");
   CheckOption(min_inliers >= 6, "min_inliers", "must be >= 6");
+  CheckOption(recovery_yaw_step_deg >= 0 && recovery_yaw_step_deg <= 180, "recovery_yaw_step_deg",
+              "must be in [0, 180]");
+  CheckOption(recovery_yaw_max_deg >= 0 && recovery_yaw_max_deg <= 180, "recovery_yaw_max_deg",
+              "must be in [0, 180]");
   CheckOption(max_frames_between_keyframes >= 1, "max_frames_between_keyframes", "must be >= 1");
   CheckOption(keyframe_tracked_ratio > 0 && keyframe_tracked_ratio <= 1, "keyframe_tracked_ratio",
               "must be in (0, 1]");
@@ -27,39 +32,12 @@ Tracker::Tracker(const TrackerOptions& options) : options_(options), pose_optimi
 int Tracker::SearchAndOptimize(const mapping::Map& map, const std::vector<LandmarkId>& local,
                                const geometry::Rigid3d& guess, double radius_px, mapping::Keyframe* frame,
                                int* matches) const {
-  const FeatureGrid grid(*frame);
   ProjectionMatchOptions mo;
   // Radii are given for a 1024-px-wide panorama; scale to this one.
   mo.radius_px = radius_px * frame->camera.width() / 1024.0;
   mo.max_hamming = options_.max_hamming;
   mo.ratio = options_.ratio;
-  std::vector<int> dist;
-  MatchByProjection(map, local, guess, grid, mo, frame, &dist);
-
-  std::vector<optim::PoseObservation> obs;
-  std::vector<int> feature_of;
-  for (int i = 0; i < frame->NumFeatures(); ++i) {
-    const LandmarkId id = frame->landmarks[i];
-    if (!id.Valid()) continue;
-    optim::PoseObservation o;
-    o.p_in_world = map.landmark(id).p_in_world;
-    o.bearing = frame->bearings[i];
-    o.sigma_rad = map.BearingSigma(*frame, i);
-    o.range_m = frame->ranges[i];
-    obs.push_back(o);
-    feature_of.push_back(i);
-  }
-  *matches = static_cast<int>(obs.size());
-  const optim::PoseResult r = pose_optimizer_.Optimize(guess, obs);
-  if (!r.ok()) {
-    std::fill(frame->landmarks.begin(), frame->landmarks.end(), LandmarkId());
-    return r.num_inliers;
-  }
-  frame->cam_from_world = r.cam_from_world;
-  for (size_t k = 0; k < obs.size(); ++k) {
-    if (!r.inliers[k]) frame->landmarks[feature_of[k]] = LandmarkId();
-  }
-  return r.num_inliers;
+  return SearchAndOptimizePose(map, local, guess, mo, pose_optimizer_, frame, matches);
 }
 
 TrackResult Tracker::Track(mapping::Map* map, KeyframeId reference, int frames_since_keyframe,
@@ -76,6 +54,23 @@ TrackResult Tracker::Track(mapping::Map* map, KeyframeId reference, int frames_s
     std::fill(frame->landmarks.begin(), frame->landmarks.end(), LandmarkId());
     frame->cam_from_world = guess;
     inliers = SearchAndOptimize(*map, window.landmarks, guess, options_.search_radius_wide_px, frame, &matches);
+  }
+  for (double yaw = options_.recovery_yaw_step_deg;
+       inliers < options_.min_inliers && options_.recovery_yaw_step_deg > 0 && yaw <= options_.recovery_yaw_max_deg + 1e-9;
+       yaw += options_.recovery_yaw_step_deg) {
+    for (const double signed_yaw : {yaw, -yaw}) {
+      const geometry::Rigid3d yawed(
+          Eigen::Quaterniond(Eigen::AngleAxisd(signed_yaw * M_PI / 180.0, Eigen::Vector3d::UnitZ())),
+          Eigen::Vector3d::Zero());
+      const geometry::Rigid3d g = yawed * guess;
+      std::fill(frame->landmarks.begin(), frame->landmarks.end(), LandmarkId());
+      frame->cam_from_world = g;
+      inliers = SearchAndOptimize(*map, window.landmarks, g, options_.search_radius_wide_px, frame, &matches);
+      if (inliers >= options_.min_inliers) {
+        result.recovery_yaw_deg = signed_yaw;
+        break;
+      }
+    }
   }
   if (inliers < options_.min_inliers) {
     frame->cam_from_world = guess;

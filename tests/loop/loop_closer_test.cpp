@@ -195,7 +195,13 @@ TEST(LoopCloser, ClosesDriftedRingAndFusesLandmarks) {
   std::printf("ring: closed %d -> %d, %d inliers, scale %.4f, fused %d, max error %.3f -> %.3f m, %.3f s\n", query_index, cand_index, closed.inliers, closed.scale, closed.fused, error_before, error_after, closed.time_s);
   EXPECT_GT(error_before, 1.0);
   EXPECT_LT(error_after, 0.25 * error_before) << error_before << " -> " << error_after;
-  EXPECT_LT((map.keyframe(ids.back()).CentreInWorld() - gauge * ring.truth[query_index].Inverse().translation).norm(),
+  // The two sides of the loop agree: the query sits where the candidate's
+  // final pose says (the loop BA may move the candidate side too, so its
+  // final pose is the reference, not its pre-loop one).
+  const Rigid3d final_gauge =
+      map.keyframe(closed.candidate).cam_from_world.Inverse() * ring.truth[cand_index];
+  EXPECT_LT((map.keyframe(ids.back()).CentreInWorld() - final_gauge * ring.truth[query_index].Inverse().translation)
+                .norm(),
             0.1);
   // Landmarks moved with their keyframes: those seen by the query lie near the truth.
   double lm_err = 0;

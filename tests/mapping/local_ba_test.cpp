@@ -80,5 +80,35 @@ TEST(LocalBA, RemovesOutlierObservations) {
   ASSERT_NO_THROW(map.CheckConsistency());
 }
 
+// A feature on a cloud: a landmark 3 km out along the ray of a feature of
+// the current keyframe. It is erased by default, kept with the limit off.
+TEST(LocalBA, ErasesLandmarksBeyondMaxRange) {
+  for (const double limit : {300.0, 0.0}) {
+    std::mt19937 rng(62);
+    testing::Street s = testing::MakeStreet(8, 600, 2.0, rng);
+    std::vector<LandmarkId> lm_of_point;
+    Map map = testing::MakeLinkedMap(s, 14.0, rng, &lm_of_point);
+    const KeyframeId current(7);
+    const Keyframe& kf = map.keyframe(current);
+    const int free = 0;  // freed: its landmark keeps its other observations
+    ASSERT_TRUE(kf.landmarks[free].Valid());
+    map.RemoveObservation(kf.landmarks[free], current);
+    map.MutableKeyframe(current).ranges[free] = 0;
+    Landmark far;
+    far.p_in_world = kf.CentreInWorld() + kf.WorldFromCam().rotation * kf.bearings[free] * 3000.0;
+    far.descriptor = kf.descriptors.row(free).clone();
+    const LandmarkId id = map.AddLandmark(far);
+    map.AddObservation(id, current, free);
+
+    LocalBAOptions opt;
+    opt.max_landmark_range_m = limit;
+    const LocalBAStats st = RunLocalBundleAdjustment(map, current, opt);
+    ASSERT_TRUE(st.usable);
+    EXPECT_EQ(map.HasLandmark(id), limit == 0) << "limit " << limit;
+    EXPECT_LT(PoseError(map, s, current), 1e-4);
+    ASSERT_NO_THROW(map.CheckConsistency());
+  }
+}
+
 }  // namespace
 }  // namespace hdpv::mapping

@@ -108,11 +108,38 @@ TEST(SimTown, EveryPresetRouteIsLongEnough) {
   }
 }
 
+// Corners are drivable: with the lane offset applied before rounding, no
+// turn is tighter than a ~3.5 m radius (a car's is ~5 m; the Gaussian
+// rounding peaks a little above the mean), left or right. Known gap: the
+// random_loops routes (seqC, seqD) still have rare ~1 m cusps where a jittered
+// node doubles back; tracking survives them with its yaw recovery.
+TEST(SimTrajectory, CornersHaveACarsTurningRadius) {
+  for (const std::string name : {"sample", "seqA"}) {
+    sim::SimOptions o = sim::PresetOptions(name);
+    o.route.length_m = std::min(o.route.length_m, 1200.0);
+    const sim::Town town = sim::BuildTown(o);
+    const sim::VehicleTrajectory traj(town.route_centre, town.route_node_arclength, o.route, o.seed);
+    double max_curvature = 0, max_s = 0;
+    for (double s = 1.0; s + 1.0 < traj.length(); s += 0.5) {
+      const Eigen::Vector2d a = traj.PositionAtDistance(s - 1.0), b = traj.PositionAtDistance(s),
+                            c = traj.PositionAtDistance(s + 1.0);
+      // Curvature of the circle through three points: 4 * area / (|ab| |bc| |ca|).
+      const double cross = (b - a).x() * (c - a).y() - (b - a).y() * (c - a).x();
+      const double k = 2 * std::abs(cross) / ((b - a).norm() * (c - b).norm() * (c - a).norm());
+      if (k > max_curvature) max_s = s;
+      max_curvature = std::max(max_curvature, k);
+    }
+    EXPECT_LT(max_curvature, 1 / 3.3) << name << ": tightest radius " << 1 / max_curvature << " m at " << max_s << " m of "
+                                   << traj.length();
+  }
+}
+
 TEST(SimTrajectory, SampleLoopRevisitsTheSameRoad) {
   const sim::SimOptions o = sim::PresetOptions("sample");
   const sim::Town town = sim::BuildTown(o);
   const sim::VehicleTrajectory traj(town.route_centre, town.route_node_arclength, o.route, o.seed);
-  EXPECT_NEAR(traj.length(), o.route.length_m, 2.0);
+  // Rounding the corners cuts ~0.8 m per right-angle turn off the centre line.
+  EXPECT_NEAR(traj.length(), o.route.length_m, 0.02 * o.route.length_m);
   // Some pose more than 20 s after an early pose is within 1.5 m of it, and
   // heading the same way (same road segment driven again).
   int revisits = 0;

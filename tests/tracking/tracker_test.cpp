@@ -126,5 +126,39 @@ TEST(Tracker, LostWhenNothingMatches) {
   for (const LandmarkId id : frame.landmarks) EXPECT_FALSE(id.Valid());
 }
 
+// A turn sharper than the motion model predicted: the guess is 33 deg off in
+// yaw (~94 px at 1024 px), beyond the wide search window. Without the yawed
+// recovery guesses the frame is lost; with them it is tracked exactly.
+TEST(Tracker, YawRecoveryTracksSharpTurn) {
+  std::mt19937 rng(14);
+  const geometry::EquirectCamera cam(1024, 512);
+  Scene s = MakeScene(rng, cam);
+  const geometry::Rigid3d truth(Eigen::Quaterniond(Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitZ())),
+                                Eigen::Vector3d(0.6, 0.1, 0.0));
+  const geometry::Rigid3d yaw_error(Eigen::Quaterniond(Eigen::AngleAxisd(33.0 * M_PI / 180, Eigen::Vector3d::UnitZ())),
+                                    Eigen::Vector3d::Zero());
+  const geometry::Rigid3d guess = yaw_error * truth;
+
+  TrackerOptions off;
+  off.recovery_yaw_step_deg = 0;
+  mapping::Keyframe lost = MakeFrame(s, cam, truth, 0.0, rng);
+  lost.cam_from_world = guess;
+  EXPECT_FALSE(Tracker(off).Track(&s.map, s.reference, 1, &lost).ok);
+
+  mapping::Keyframe frame = MakeFrame(s, cam, truth, 0.0, rng);
+  frame.cam_from_world = guess;
+  const TrackResult r = Tracker(TrackerOptions{}).Track(&s.map, s.reference, 1, &frame);
+  ASSERT_TRUE(r.ok);
+  EXPECT_NE(r.recovery_yaw_deg, 0.0);
+  EXPECT_LT(geometry::TranslationDistance(frame.cam_from_world, truth), 1e-6);
+  EXPECT_LT(geometry::RotationDistanceDeg(frame.cam_from_world, truth), 1e-6);
+}
+
+TEST(TrackerOptions, RejectsBadRecoveryYaw) {
+  TrackerOptions o;
+  o.recovery_yaw_step_deg = -1;
+  EXPECT_THROW(o.Check(), core::OptionError);
+}
+
 }  // namespace
 }  // namespace hdpv::tracking

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "hdpv/core/config.h"
+#include "hdpv/eval/loop_eval.h"
 #include "hdpv/eval/metrics.h"
 #include "hdpv/io/trajectory.h"
 
@@ -16,12 +17,14 @@ struct EvalOptions {
   std::string align = "se3";  // none | se3 | sim3
   io::AssociationOptions association;
   KittiOptions kitti;
+  LoopEvalOptions loops;  // loop-closure evaluation (hdpv_slam runs with ground truth)
 
   template <class V>
   void VisitFields(V& v) {
     v.Field("align", align, "ATE alignment: none, se3 or sim3");
     v.Section("association", association);
     v.Section("kitti", kitti);
+    v.Section("loops", loops);
   }
   void Check() const;
 };

@@ -26,6 +26,7 @@
 #include "hdpv/loop/vocabulary.h"
 #include "hdpv/mapping/local_ba.h"
 #include "hdpv/mapping/map.h"
+#include "hdpv/optim/pose_optimizer.h"
 #include "hdpv/optim/sim3_pose_graph.h"
 
 namespace hdpv::loop {
@@ -59,21 +60,55 @@ struct LoopClosingOptions {
   // Place recognition.
   double min_score = 0.01;  // BoW L1 score floor for a candidate
   bool covisible_min_score = true;  // also require >= the lowest score of the query's covisible keyframes (ORB-SLAM)
+  // "Covisible" for the exclusion and the score floor: sharing at least this
+  // many landmarks (ORB-SLAM's connection threshold). A single shared landmark
+  // is too weak: in a town of repeated facades stray matches link the query
+  // to most of the map and would exclude the true place.
+  int covisible_min_weight = 15;
   int exclude_recent_keyframes = 30;  // the last N keyframes are never candidates
   double min_time_gap_s = 10.0;       // nor keyframes closer in time than this
   int cooldown_keyframes = 10;        // keyframes after a closure before the next detection
   int candidate_group_size = 5;       // a candidate's group: itself + its best covisible keyframes
   int max_verified = 3;               // consistent candidates verified per keyframe, best score first
+  // Candidates from the metric pose estimate besides BoW: keyframes (outside
+  // the exclusions) whose estimated centre lies within spatial_radius_m +
+  // spatial_radius_fraction * (path since them) of the query, best BoW score
+  // first, verified without the consistency check (the projection check
+  // decides). BoW alone ranks repeated facades and parked cars about as high
+  // as the true place; drift on these sequences is ~1 %, so the estimate
+  // points at it. When the 3D-3D stage finds no hypothesis for such a
+  // candidate, the projection check starts from the current estimate with its
+  // window widened by prior_radius_scale.
+  int spatial_candidates = 2;  // 0: BoW only
+  double spatial_radius_m = 5.0;
+  double spatial_radius_fraction = 0.05;
+  double prior_radius_scale = 2.0;
   KeyframeDatabaseOptions database;
   LoopConsistencyOptions consistency;
 
   // Geometric verification.
   int max_hamming = 50;        // descriptor match threshold (bits of 256)
   double ratio = 0.8;          // best / second-best distance
-  int min_matches = 30;        // descriptor matches needed before RANSAC
+  int min_matches = 12;        // 3D-3D matches needed before RANSAC (the projection check decides)
   bool query_depth_first = true;  // query side from its own depth where it has one (else its landmark)
   Sim3RansacOptions ransac;    // defaults tightened in the constructor below
   double max_rotation_deg = 0; // > 0: reject larger loop rotations (0: any; opposite-direction revisits turn ~180)
+  // Projection check of the 3D-3D hypothesis (ORB-SLAM's SearchBySim3 +
+  // OptimizeSim3 + SearchByProjection; rigid, since depth is metric): the
+  // candidate group's landmarks are projected into the query with it, matched
+  // in a window, the query pose is optimised against them, searched again from
+  // the optimised pose and re-optimised. Only this many bearing inliers, spread
+  // over the whole panorama, accept the loop.
+  double projection_radius_px = 15;     // first window (px at 1024 width, octave 0); the second is a third
+  int projection_max_hamming = 50;
+  double projection_ratio = 0.8;
+  int min_pose_inliers = 80;
+  optim::PoseOptimizer::Options pose;
+  // Plausibility: the query may move by at most max_correction_m +
+  // max_correction_fraction * (path length from the candidate to the query);
+  // a larger jump is more likely a wrong place than drift (RTE is ~1-2 %).
+  double max_correction_m = 2.0;
+  double max_correction_fraction = 0.1;
 
   // Correction.
   LoopEssentialGraphOptions pose_graph;
@@ -90,11 +125,16 @@ struct LoopClosingOptions {
     v.Field("direct_index_levels_up", direct_index_levels_up, "guided matching under nodes this far above the words");
     v.Field("min_score", min_score, "BoW score floor for a candidate");
     v.Field("covisible_min_score", covisible_min_score, "require >= lowest score of the covisible keyframes");
+    v.Field("covisible_min_weight", covisible_min_weight, "shared landmarks that make a keyframe covisible");
     v.Field("exclude_recent_keyframes", exclude_recent_keyframes, "the last N keyframes are never candidates");
     v.Field("min_time_gap_s", min_time_gap_s, "s, candidates must be at least this far in time");
     v.Field("cooldown_keyframes", cooldown_keyframes, "keyframes after a closure before detecting again");
     v.Field("candidate_group_size", candidate_group_size, "candidate + best covisible keyframes matched against");
     v.Field("max_verified", max_verified, "consistent candidates verified per keyframe");
+    v.Field("spatial_candidates", spatial_candidates, "candidates near the estimated pose verified per keyframe (0: off)");
+    v.Field("spatial_radius_m", spatial_radius_m, "m, search radius of spatial candidates (constant part)");
+    v.Field("spatial_radius_fraction", spatial_radius_fraction, "search radius growth per metre of path since them");
+    v.Field("prior_radius_scale", prior_radius_scale, "projection window scale when starting from the estimate");
     v.Section("database", database);
     v.Section("consistency", consistency);
     v.Field("max_hamming", max_hamming, "descriptor match threshold (bits)");
@@ -104,6 +144,14 @@ struct LoopClosingOptions {
             "query points from its own depth where known (else from its landmarks)");
     v.Section("ransac", ransac);
     v.Field("max_rotation_deg", max_rotation_deg, "reject larger loop rotations (0: any)");
+    v.Field("projection_radius_px", projection_radius_px, "projection check window (px at 1024 width)");
+    v.Field("projection_max_hamming", projection_max_hamming, "projection check descriptor threshold (bits)");
+    v.Field("projection_ratio", projection_ratio, "projection check best/second-best ratio");
+    v.Field("min_pose_inliers", min_pose_inliers, "bearing inliers of the optimised query pose to accept");
+    v.Section("pose", pose);
+    v.Field("max_correction_m", max_correction_m, "m, largest plausible query correction (constant part)");
+    v.Field("max_correction_fraction", max_correction_fraction,
+            "largest plausible correction per metre of path since the candidate");
     v.Section("pose_graph", pose_graph);
     v.Field("loop_ba", loop_ba, "bundle adjustment over the loop's keyframes and landmarks");
     v.Section("ba", ba);
@@ -121,6 +169,8 @@ struct LoopResult {
   int candidates = 0;     // database candidates after exclusion
   int matches = 0;        // descriptor matches of the candidate
   int inliers = 0;        // Sim(3) RANSAC inliers
+  int pose_inliers = 0;   // projection check inliers
+  geometry::Sim3d candidate_from_query;  // of the verified (or best rejected) candidate
   double scale = 1;       // estimated Sim(3) scale (metric depth: ~1)
   double rms_m = 0;       // RANSAC inlier rms
   int fused = 0;          // landmarks fused or linked
@@ -138,7 +188,8 @@ struct LoopResult {
 struct LoopVerification {
   bool accepted = false;
   KeyframeId candidate;
-  geometry::Sim3d candidate_from_query;  // p_in_candidate = S * p_in_query
+  geometry::Sim3d candidate_from_query;  // p_in_candidate = S * p_in_query (rigid once accepted)
+  int pose_inliers = 0;                  // projection check
   int num_matches = 0;
   int num_inliers = 0;
   double scale = 1;
@@ -148,10 +199,12 @@ struct LoopVerification {
   std::vector<std::pair<int, LandmarkId>> matches;
   std::string reason;
 };
+// from_pose_prior: when the 3D-3D stage fails, run the projection check from
+// the current pose estimate (spatial candidates).
 LoopVerification VerifyLoopCandidate(const mapping::Map& map, const Vocabulary& vocabulary,
                                      KeyframeId query, const FeatureVector& query_features,
                                      KeyframeId candidate, const LoopClosingOptions& options,
-                                     std::uint64_t seed);
+                                     std::uint64_t seed, bool from_pose_prior = false);
 
 struct LoopCorrectionStats {
   int connected = 0;  // query + covisible keyframes moved by the propagated correction
@@ -192,7 +245,9 @@ class LoopCloser {
     FeatureVector features;
   };
   const Indexed& Index(const mapping::Map& map, KeyframeId kf);
-  std::vector<KeyframeId> DetectCandidates(const mapping::Map& map, KeyframeId kf, LoopResult* result);
+  // BoW candidates (consistent, best first; .second false), then spatial ones (.second true).
+  std::vector<std::pair<KeyframeId, bool>> DetectCandidates(const mapping::Map& map, KeyframeId kf,
+                                                            LoopResult* result);
 
   LoopClosingOptions options_;
   std::uint64_t seed_;

@@ -16,6 +16,13 @@ struct LocalBAOptions {
   int max_fixed_keyframes = 0;    // cap on fixed keyframes, most covisible first (0: all)
   bool use_range_priors = true;   // range priors from Keyframe::ranges
   bool remove_outliers = true;    // unlink outlier observations afterwards
+  // Window landmarks farther than this from every keyframe observing them are
+  // erased after the solve (0: keep). Features on clouds and the far skyline
+  // triangulate with almost no parallax and drift outwards in BA; such a
+  // point carries no depth, yet it is matched along the whole drive and would
+  // make every keyframe covisible with every other (local windows, loop
+  // candidate exclusion). LiDAR reaches 100 m; 300 m leaves far facades.
+  double max_landmark_range_m = 300.0;
   optim::BundleAdjuster::Options solver;
 
   template <class V>
@@ -25,6 +32,8 @@ struct LocalBAOptions {
     v.Field("max_fixed_keyframes", max_fixed_keyframes, "fixed keyframes kept (0: all)");
     v.Field("use_range_priors", use_range_priors, "range priors where a feature has a range");
     v.Field("remove_outliers", remove_outliers, "unlink outlier observations after BA");
+    v.Field("max_landmark_range_m", max_landmark_range_m,
+            "erase window landmarks farther than this from all their observers (m, 0: keep)");
     v.Section("solver", solver);
   }
   void Check() const;
@@ -38,7 +47,7 @@ struct LocalBAStats {
   int observations = 0;
   int range_priors = 0;
   int outliers_removed = 0;
-  int landmarks_erased = 0;  // left without observations by outlier removal
+  int landmarks_erased = 0;  // left without observations by outlier removal, or beyond max_landmark_range_m
   double solve_s = 0.0;
 };
 

@@ -10,6 +10,7 @@
 #include "hdpv/depth/densifier.h"
 #include "hdpv/features/feature_extractor.h"
 #include "hdpv/io/yuto_dataset.h"
+#include "hdpv/eval/loop_eval.h"
 #include "hdpv/loop/loop_closer.h"
 #include "hdpv/mapping/map.h"
 #include "hdpv/pipeline/options.h"
@@ -67,6 +68,15 @@ class SlamSystem {
   const mapping::Map& map() const { return map_; }
   const std::vector<FrameRecord>& records() const { return records_; }
   const SlamStats& stats() const { return stats_; }
+  // Every loop candidate that reached geometric verification, in order.
+  struct LoopRecord {
+    eval::LoopAttempt attempt;
+    double bow_score = 0;
+    int inliers = 0, pose_inliers = 0;
+    double scale = 1, correction_m = 0, time_s = 0;
+    std::string reason;
+  };
+  const std::vector<LoopRecord>& loop_records() const { return loop_records_; }
 
   // world_from_cam of every tracked frame, with the current keyframe poses.
   std::vector<std::pair<double, geometry::Rigid3d>> Trajectory() const;
@@ -88,6 +98,7 @@ class SlamSystem {
   mapping::Map map_;
   std::vector<LandmarkId> recent_landmarks_;
   std::vector<FrameRecord> records_;
+  std::vector<LoopRecord> loop_records_;
   SlamStats stats_;
   KeyframeId reference_;
   int frames_since_keyframe_ = 0;

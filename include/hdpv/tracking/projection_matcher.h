@@ -8,6 +8,7 @@
 #include "hdpv/core/ids.h"
 #include "hdpv/mapping/keyframe.h"
 #include "hdpv/mapping/map.h"
+#include "hdpv/optim/pose_optimizer.h"
 
 namespace hdpv::tracking {
 
@@ -45,5 +46,16 @@ ProjectionMatchStats MatchByProjection(const mapping::Map& map, const std::vecto
                                        const geometry::Rigid3d& cam_from_world, const FeatureGrid& grid,
                                        const ProjectionMatchOptions& options, mapping::Keyframe* frame,
                                        std::vector<int>* dist, std::vector<LandmarkId>* visible = nullptr);
+
+// One projection search from `guess` (MatchByProjection over frame's grid;
+// matches already in frame->landmarks are kept and optimised with the new
+// ones) followed by pose optimisation. On success
+// frame->cam_from_world is the optimised pose and frame->landmarks keeps only
+// the inliers; on failure frame->landmarks is cleared and the pose left as
+// it was. Returns the inliers; *matches receives the matches optimised over.
+// Shared by tracking (local map) and loop verification (the loop's map).
+int SearchAndOptimizePose(const mapping::Map& map, const std::vector<LandmarkId>& landmarks,
+                          const geometry::Rigid3d& guess, const ProjectionMatchOptions& match,
+                          const optim::PoseOptimizer& optimizer, mapping::Keyframe* frame, int* matches);
 
 }  // namespace hdpv::tracking

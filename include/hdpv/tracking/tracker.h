@@ -25,6 +25,11 @@ struct TrackerOptions {
   double ratio = 0.9;
   int local_map_keyframes = 20;         // reference + covisible keyframes searched
   int min_inliers = 25;                 // fewer: the frame is lost
+  // When both searches fail, guesses yawed about the camera's up axis by
+  // +-step, +-2 step, ... up to max are tried (wide window): a turn sharper
+  // than the constant-velocity model predicted shifts a panorama sideways.
+  double recovery_yaw_step_deg = 10.0;  // 0: no yaw recovery
+  double recovery_yaw_max_deg = 60.0;
   // Keyframe decision (ORB-SLAM-like).
   int max_frames_between_keyframes = 8;   // a keyframe at least this often
   double keyframe_tracked_ratio = 0.6;    // inliers < ratio * reference keyframe's established landmarks
@@ -40,6 +45,8 @@ struct TrackerOptions {
     v.Field("ratio", ratio, "best/second-best descriptor distance ratio");
     v.Field("local_map_keyframes", local_map_keyframes, "keyframes of the local map");
     v.Field("min_inliers", min_inliers, "fewer inliers and the frame is lost");
+    v.Field("recovery_yaw_step_deg", recovery_yaw_step_deg, "yaw step of the recovery guesses (0: off)");
+    v.Field("recovery_yaw_max_deg", recovery_yaw_max_deg, "largest yaw offset tried by the recovery");
     v.Field("max_frames_between_keyframes", max_frames_between_keyframes, "insert a keyframe at least this often");
     v.Field("keyframe_tracked_ratio", keyframe_tracked_ratio,
             "keyframe when inliers < ratio * landmarks of the reference keyframe");
@@ -54,6 +61,7 @@ struct TrackResult {
   int matches = 0;   // before pose optimisation (last round)
   int inliers = 0;
   bool used_wide_search = false;
+  double recovery_yaw_deg = 0;  // != 0: tracked from a yawed guess
   bool need_keyframe = false;
 };
 
