@@ -120,7 +120,8 @@ LoopEvalResult EvaluateLoops(const std::vector<geometry::Rigid3d>& gt, const std
     c.is_false = c.translation_error_m > options.false_translation_m || c.rotation_error_deg > options.false_rotation_deg;
     result.closures.push_back(c);
     for (RevisitEvent& e : result.events) {
-      if (a.query_frame >= e.first_frame && a.query_frame <= e.last_frame + options.max_gap_frames && !c.is_false) {
+      if (a.query_frame >= e.first_frame - options.max_gap_frames &&
+          a.query_frame <= e.last_frame + options.max_gap_frames && !c.is_false) {
         e.closed = true;
       }
     }

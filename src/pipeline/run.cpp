@@ -117,8 +117,9 @@ RunSummary RunSlam(const RunRequest& request) {
       o << "query_frame,candidate_frame,closed,bow_score,inliers_3d,pose_inliers,scale,correction_m,time_s,reason\n";
       for (const auto& l : slam.loop_records()) {
         o << l.attempt.query_frame << "," << l.attempt.candidate_frame << "," << (l.attempt.closed ? 1 : 0) << ","
-          << Num(l.bow_score) << "," << l.inliers << "," << l.pose_inliers << "," << Num(l.scale) << ","
-          << Num(l.correction_m) << "," << Num(l.time_s) << ",\"" << l.reason << "\"\n";
+          << Num(l.result.bow_score) << "," << l.result.inliers << "," << l.result.pose_inliers << ","
+          << Num(l.result.scale) << "," << Num(l.result.correction_m) << "," << Num(l.result.time_s) << ",\""
+          << l.result.reason << "\"\n";
       }
     });
   }

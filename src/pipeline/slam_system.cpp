@@ -174,13 +174,7 @@ void SlamSystem::CloseLoops(KeyframeId kf, FrameRecord* record, StageTimes* time
     rec.attempt.closed = r.closed;
     rec.attempt.candidate_from_query = geometry::Rigid3d(r.candidate_from_query.rotation.normalized(),
                                                          r.candidate_from_query.translation);
-    rec.bow_score = r.bow_score;
-    rec.inliers = r.inliers;
-    rec.pose_inliers = r.pose_inliers;
-    rec.scale = r.scale;
-    rec.correction_m = r.correction_m;
-    rec.time_s = r.time_s;
-    rec.reason = r.reason;
+    rec.result = r;
     loop_records_.push_back(rec);
     HDPV_LOG_INFO("frame {}: loop {} keyframe {} -> {} (score {:.3f}, {} 3D inliers, {} pose inliers, scale {:.4f}, "
                   "moved {:.2f} m){}{}",
@@ -230,7 +224,15 @@ void SlamSystem::ProcessFrame(const io::Frame& frame, double load_ms) {
     }
     times.mapping = sw.ElapsedMs();
   } else {
-    const tracking::TrackResult tr = tracker_.Track(&map_, reference_, frames_since_keyframe_, &current);
+    // Panoramas are triggered by distance (YUTO: every ~0.8 m), so after a
+    // stop the constant velocity in time overshoots by the stop's length;
+    // the last frame-to-frame motion repeated is the fallback guess.
+    std::vector<geometry::Rigid3d> extra;
+    if (last_ && prev_) extra.push_back((last_->second * prev_->second.Inverse()) * last_->second);
+    const tracking::TrackResult tr = tracker_.Track(&map_, reference_, frames_since_keyframe_, &current, extra);
+    if (tr.extra_guess > 0) {
+      HDPV_LOG_INFO("frame {}: tracked from the per-frame motion guess ({} inliers)", frame.index, tr.inliers);
+    }
     times.tracking = sw.ElapsedMs();
     record.inliers = tr.inliers;
     if (tr.recovery_yaw_deg != 0) {

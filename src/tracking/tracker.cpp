@@ -41,7 +41,7 @@ int Tracker::SearchAndOptimize(const mapping::Map& map, const std::vector<Landma
 }
 
 TrackResult Tracker::Track(mapping::Map* map, KeyframeId reference, int frames_since_keyframe,
-                           mapping::Keyframe* frame) const {
+                           mapping::Keyframe* frame, const std::vector<geometry::Rigid3d>& extra_guesses) const {
   TrackResult result;
   const mapping::LocalWindow window = map->GetLocalWindow(reference, options_.local_map_keyframes);
   const geometry::Rigid3d guess = frame->cam_from_world;
@@ -54,6 +54,13 @@ TrackResult Tracker::Track(mapping::Map* map, KeyframeId reference, int frames_s
     std::fill(frame->landmarks.begin(), frame->landmarks.end(), LandmarkId());
     frame->cam_from_world = guess;
     inliers = SearchAndOptimize(*map, window.landmarks, guess, options_.search_radius_wide_px, frame, &matches);
+  }
+  for (size_t k = 0; k < extra_guesses.size() && inliers < options_.min_inliers; ++k) {
+    std::fill(frame->landmarks.begin(), frame->landmarks.end(), LandmarkId());
+    frame->cam_from_world = extra_guesses[k];
+    inliers = SearchAndOptimize(*map, window.landmarks, extra_guesses[k], options_.search_radius_wide_px, frame,
+                                &matches);
+    if (inliers >= options_.min_inliers) result.extra_guess = static_cast<int>(k) + 1;
   }
   for (double yaw = options_.recovery_yaw_step_deg;
        inliers < options_.min_inliers && options_.recovery_yaw_step_deg > 0 && yaw <= options_.recovery_yaw_max_deg + 1e-9;

@@ -154,6 +154,33 @@ TEST(Tracker, YawRecoveryTracksSharpTurn) {
   EXPECT_LT(geometry::RotationDistanceDeg(frame.cam_from_world, truth), 1e-6);
 }
 
+// After a stop the time-based prediction overshoots by metres; the extra
+// guess (the per-frame motion) is tried when the own guess fails.
+TEST(Tracker, ExtraGuessTracksAfterAStop) {
+  std::mt19937 rng(15);
+  const geometry::EquirectCamera cam(1024, 512);
+  Scene s = MakeScene(rng, cam);
+  const geometry::Rigid3d truth(Eigen::Quaterniond::Identity(), Eigen::Vector3d(-0.8, 0.0, 0.0));
+  // Far enough off that nothing projects near its feature: 10 m and 90 deg
+  // (this synthetic scene's unique descriptors forgive a lot otherwise).
+  const geometry::Rigid3d overshoot(Eigen::Quaterniond(Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitZ())),
+                                    Eigen::Vector3d(-10.0, 0.0, 0.0));
+  const geometry::Rigid3d per_frame(Eigen::Quaterniond::Identity(), Eigen::Vector3d(-0.9, 0.05, 0.0));
+  TrackerOptions o;
+  o.recovery_yaw_step_deg = 0;
+
+  mapping::Keyframe lost = MakeFrame(s, cam, truth, 0.0, rng);
+  lost.cam_from_world = overshoot;
+  EXPECT_FALSE(Tracker(o).Track(&s.map, s.reference, 1, &lost).ok);
+
+  mapping::Keyframe frame = MakeFrame(s, cam, truth, 0.0, rng);
+  frame.cam_from_world = overshoot;
+  const TrackResult r = Tracker(o).Track(&s.map, s.reference, 1, &frame, {per_frame});
+  ASSERT_TRUE(r.ok);
+  EXPECT_EQ(r.extra_guess, 1);
+  EXPECT_LT(geometry::TranslationDistance(frame.cam_from_world, truth), 1e-6);
+}
+
 TEST(TrackerOptions, RejectsBadRecoveryYaw) {
   TrackerOptions o;
   o.recovery_yaw_step_deg = -1;

@@ -8,7 +8,8 @@
 // the heading difference to the place revisited (same / opposite / crossing);
 // events shorter than min_event_m of path are not counted (an intersection
 // crossed at a right angle is a few metres). An event is closed when a loop
-// closure's query frame falls inside it (or within max_gap_frames after it).
+// closure's query frame falls inside it (or within max_gap_frames of it: a
+// closure can come a frame before the ground truth is within the radius).
 // A closure is false when its estimated relative pose (candidate_from_query)
 // differs from the ground-truth one by more than false_translation_m or
 // false_rotation_deg — a right place with a wrong transform ruins a map just

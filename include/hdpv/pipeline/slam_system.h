@@ -70,11 +70,8 @@ class SlamSystem {
   const SlamStats& stats() const { return stats_; }
   // Every loop candidate that reached geometric verification, in order.
   struct LoopRecord {
-    eval::LoopAttempt attempt;
-    double bow_score = 0;
-    int inliers = 0, pose_inliers = 0;
-    double scale = 1, correction_m = 0, time_s = 0;
-    std::string reason;
+    eval::LoopAttempt attempt;  // frames and transform, for the ground-truth check
+    loop::LoopResult result;
   };
   const std::vector<LoopRecord>& loop_records() const { return loop_records_; }
 

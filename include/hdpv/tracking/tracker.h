@@ -62,6 +62,7 @@ struct TrackResult {
   int inliers = 0;
   bool used_wide_search = false;
   double recovery_yaw_deg = 0;  // != 0: tracked from a yawed guess
+  int extra_guess = 0;          // > 0: tracked from extra_guesses[extra_guess - 1]
   bool need_keyframe = false;
 };
 
@@ -74,8 +75,11 @@ class Tracker {
   // On success frame->cam_from_world and frame->landmarks (inliers only) are
   // set, and the landmarks' visible/found counters are updated in *map.
   // frames_since_keyframe feeds the keyframe decision.
+  // extra_guesses are tried (wide window) when both searches from the
+  // frame's own guess fail, before the yaw recovery: another motion model's
+  // prediction, say.
   TrackResult Track(mapping::Map* map, KeyframeId reference, int frames_since_keyframe,
-                    mapping::Keyframe* frame) const;
+                    mapping::Keyframe* frame, const std::vector<geometry::Rigid3d>& extra_guesses = {}) const;
 
  private:
   // One search + optimisation from `guess`; returns inliers.
