@@ -48,6 +48,10 @@ LoopClosingOptions::LoopClosingOptions() {
   consistency.min_consecutive = 2;
   ba.max_window_keyframes = 20;
   pose_graph.solver.max_iterations = 20;  // as ORB-SLAM; the propagated correction starts it close
+  // Jacobian evaluation dominates the pose graph (autodiff Sim(3) edges);
+  // both cores of the target machine halve it. Ceres evaluates residual
+  // blocks independently, so the result does not depend on the thread count.
+  pose_graph.solver.num_threads = 2;
 }
 
 void LoopClosingOptions::Check() const {
