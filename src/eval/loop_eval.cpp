@@ -38,6 +38,10 @@ int LoopEvalResult::EventsClosed(RevisitKind k) const {
   return static_cast<int>(
       std::count_if(events.begin(), events.end(), [&](const auto& e) { return e.kind == k && e.closed; }));
 }
+int LoopEvalResult::EventsReobserved(RevisitKind k) const {
+  return static_cast<int>(std::count_if(events.begin(), events.end(),
+                                        [&](const auto& e) { return e.kind == k && !e.closed && e.reobserved; }));
+}
 int LoopEvalResult::FalseClosures() const {
   return static_cast<int>(std::count_if(closures.begin(), closures.end(), [](const auto& c) { return c.is_false; }));
 }
@@ -134,14 +138,16 @@ std::string ToJson(const LoopEvalResult& r) {
   s << std::setprecision(6) << "{";
   for (RevisitKind k : {RevisitKind::kSame, RevisitKind::kOpposite, RevisitKind::kCrossing}) {
     s << "\"revisits_" << ToString(k) << "\": " << r.Events(k) << ", \"revisits_" << ToString(k)
-      << "_closed\": " << r.EventsClosed(k) << ", ";
+      << "_closed\": " << r.EventsClosed(k) << ", \"revisits_" << ToString(k)
+      << "_reobserved\": " << r.EventsReobserved(k) << ", ";
   }
   s << "\"closures\": " << r.closures.size() << ", \"closures_false\": " << r.FalseClosures() << ", \"events\": [";
   for (size_t i = 0; i < r.events.size(); ++i) {
     const RevisitEvent& e = r.events[i];
     s << (i ? ", " : "") << "{\"first_frame\": " << e.first_frame << ", \"last_frame\": " << e.last_frame
       << ", \"place_frame\": " << e.place_frame << ", \"length_m\": " << e.length_m << ", \"kind\": \""
-      << ToString(e.kind) << "\", \"closed\": " << (e.closed ? "true" : "false") << "}";
+      << ToString(e.kind) << "\", \"closed\": " << (e.closed ? "true" : "false")
+      << ", \"reobserved\": " << (e.reobserved ? "true" : "false") << "}";
   }
   s << "], \"closure_checks\": [";
   for (size_t i = 0; i < r.closures.size(); ++i) {

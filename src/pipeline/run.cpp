@@ -181,6 +181,24 @@ RunSummary RunSlam(const RunRequest& request) {
     std::vector<eval::LoopAttempt> attempts;
     for (const auto& l : slam.loop_records()) attempts.push_back(l.attempt);
     loop_ev = eval::EvaluateLoops(dataset.GroundTruthPoses(), attempts, options.evaluation.loops);
+    // Events no closure fell into: did tracking re-observe the place? (Its
+    // keyframes share landmarks with the keyframes around the place.)
+    const int min_shared = options.loop_closing.covisible_min_weight;
+    for (eval::RevisitEvent& e : loop_ev->events) {
+      if (e.closed) continue;
+      const int place_last = e.place_frame + (e.last_frame - e.first_frame) + 10;
+      for (const auto& [id, kf] : slam.map().keyframes()) {
+        const int f = static_cast<int>(kf.frame.value);
+        if (f < e.first_frame || f > e.last_frame || e.reobserved) continue;
+        for (const auto& [other, w] : slam.map().Covisible(id, min_shared)) {
+          const int g = static_cast<int>(slam.map().keyframe(other).frame.value);
+          if (g >= e.place_frame - 10 && g <= place_last) {
+            e.reobserved = true;
+            break;
+          }
+        }
+      }
+    }
     json << ",\n  \"loop_evaluation\": " << eval::ToJson(*loop_ev);
   }
   if (ev) json << ",\n  \"evaluation\": " << eval::ToJson(*ev);

@@ -103,6 +103,7 @@ TEST(LoopEval, JsonHasCounts) {
   const std::string j = ToJson(EvaluateLoops(Route(2, 0), {}, LoopEvalOptions{}));
   EXPECT_NE(j.find("\"revisits_same\": 1"), std::string::npos) << j;
   EXPECT_NE(j.find("\"closures_false\": 0"), std::string::npos) << j;
+  EXPECT_NE(j.find("\"revisits_same_reobserved\": 0"), std::string::npos) << j;
 }
 
 }  // namespace

@@ -62,6 +62,11 @@ struct RevisitEvent {
   double length_m = 0;
   RevisitKind kind = RevisitKind::kSame;
   bool closed = false;
+  // Set by the caller from its map (not by EvaluateLoops): the event's
+  // keyframes share landmarks with the place's, i.e. tracking re-observed the
+  // old map and no closure was needed (or possible: such keyframes are
+  // excluded as candidates).
+  bool reobserved = false;
 };
 
 struct ClosureCheck {
@@ -77,6 +82,7 @@ struct LoopEvalResult {
   std::vector<ClosureCheck> closures;
   int Events(RevisitKind k) const;
   int EventsClosed(RevisitKind k) const;
+  int EventsReobserved(RevisitKind k) const;  // not closed but reobserved
   int FalseClosures() const;
 };
 
@@ -85,7 +91,8 @@ struct LoopEvalResult {
 LoopEvalResult EvaluateLoops(const std::vector<geometry::Rigid3d>& gt_world_from_cam,
                              const std::vector<LoopAttempt>& attempts, const LoopEvalOptions& options);
 
-// {"revisits_same": n, "revisits_same_closed": n, ... "closures": n, "closures_false": n,
+// {"revisits_same": n, "revisits_same_closed": n, "revisits_same_reobserved": n, ...
+//  "closures": n, "closures_false": n,
 //  "events": [...], "closure_checks": [...]}
 std::string ToJson(const LoopEvalResult& r);
 
