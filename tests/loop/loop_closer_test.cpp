@@ -250,6 +250,43 @@ TEST(LoopCloser, RejectsSimilarLookingWrongPlace) {
   EXPECT_EQ(closer.loops_closed(), 0);
 }
 
+// A spatial candidate without a 3D-3D hypothesis (min_matches set out of
+// reach): with from_pose_prior the projection check starts from the current,
+// drifted estimate and still accepts the true place with a near-exact
+// transform; without it the candidate is rejected.
+TEST(LoopCloser, VerifiesFromThePoseEstimate) {
+  std::mt19937 rng(5);
+  const Ring ring = MakeRing(60, rng, 0.5);  // ~2.3 deg, ~0.9 m of drift at the end
+  std::vector<int> identity(ring.points.size());
+  std::iota(identity.begin(), identity.end(), 0);
+  RingMapper mapper(ring, identity, &rng);
+  const Vocabulary vocabulary = TrainOn(ring);
+  mapping::Map map;
+  std::vector<KeyframeId> ids;
+  for (int k = 0; k < ring.num_keyframes; ++k) ids.push_back(mapper.Add(&map, k));
+  const KeyframeId query = ids.back(), candidate = ids.front();
+
+  LoopClosingOptions o = TestOptions();
+  o.min_matches = 100000;  // the 3D-3D stage never proposes
+  BowVector bow;
+  FeatureVector features;
+  vocabulary.Transform(DescriptorsFromMat(map.keyframe(query).descriptors), &bow, &features,
+                       o.direct_index_levels_up);
+  const LoopVerification without = VerifyLoopCandidate(map, vocabulary, query, features, candidate, o, 7, false);
+  EXPECT_FALSE(without.accepted);
+  const LoopVerification with = VerifyLoopCandidate(map, vocabulary, query, features, candidate, o, 7, true);
+  ASSERT_TRUE(with.accepted) << with.reason;
+  EXPECT_GE(with.pose_inliers, o.min_pose_inliers);
+  // candidate_from_query against the truth seen through the candidate's drift.
+  const Rigid3d est(with.candidate_from_query.rotation, with.candidate_from_query.translation);
+  const Rigid3d truth = ring.truth[0] * ring.truth[ring.num_keyframes - 1].Inverse();
+  EXPECT_LT((est.Inverse() * truth).translation.norm(), 0.05);
+  EXPECT_LT(geometry::RotationDistanceDeg(est, truth), 0.2);
+  // ... where the estimate it started from was far off.
+  const Rigid3d prior = map.keyframe(candidate).cam_from_world * map.keyframe(query).cam_from_world.Inverse();
+  EXPECT_GT((prior.Inverse() * truth).translation.norm(), 0.3);
+}
+
 // Timing on a large ring: HDPV_LOOP_RING_KEYFRAMES=1000 (skipped otherwise).
 TEST(LoopCloser, LargeRingTiming) {
   const char* env = std::getenv("HDPV_LOOP_RING_KEYFRAMES");
