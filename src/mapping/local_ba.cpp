@@ -2,8 +2,6 @@
 
 #include <algorithm>
 #include <limits>
-
-#include <algorithm>
 #include <unordered_map>
 
 namespace hdpv::mapping {

@@ -49,18 +49,19 @@ TrackResult Tracker::Track(mapping::Map* map, KeyframeId reference, int frames_s
 
   int matches = 0;
   int inliers = SearchAndOptimize(*map, window.landmarks, guess, options_.search_radius_px, frame, &matches);
+  // Every retry starts afresh from its guess in the wide window.
+  auto wide_from = [&](const geometry::Rigid3d& g) {
+    std::fill(frame->landmarks.begin(), frame->landmarks.end(), LandmarkId());
+    frame->cam_from_world = g;
+    inliers = SearchAndOptimize(*map, window.landmarks, g, options_.search_radius_wide_px, frame, &matches);
+    return inliers >= options_.min_inliers;
+  };
   if (inliers < options_.min_inliers) {
     result.used_wide_search = true;
-    std::fill(frame->landmarks.begin(), frame->landmarks.end(), LandmarkId());
-    frame->cam_from_world = guess;
-    inliers = SearchAndOptimize(*map, window.landmarks, guess, options_.search_radius_wide_px, frame, &matches);
+    wide_from(guess);
   }
   for (size_t k = 0; k < extra_guesses.size() && inliers < options_.min_inliers; ++k) {
-    std::fill(frame->landmarks.begin(), frame->landmarks.end(), LandmarkId());
-    frame->cam_from_world = extra_guesses[k];
-    inliers = SearchAndOptimize(*map, window.landmarks, extra_guesses[k], options_.search_radius_wide_px, frame,
-                                &matches);
-    if (inliers >= options_.min_inliers) result.extra_guess = static_cast<int>(k) + 1;
+    if (wide_from(extra_guesses[k])) result.extra_guess = static_cast<int>(k) + 1;
   }
   for (double yaw = options_.recovery_yaw_step_deg;
        inliers < options_.min_inliers && options_.recovery_yaw_step_deg > 0 && yaw <= options_.recovery_yaw_max_deg + 1e-9;
@@ -69,11 +70,7 @@ TrackResult Tracker::Track(mapping::Map* map, KeyframeId reference, int frames_s
       const geometry::Rigid3d yawed(
           Eigen::Quaterniond(Eigen::AngleAxisd(signed_yaw * M_PI / 180.0, Eigen::Vector3d::UnitZ())),
           Eigen::Vector3d::Zero());
-      const geometry::Rigid3d g = yawed * guess;
-      std::fill(frame->landmarks.begin(), frame->landmarks.end(), LandmarkId());
-      frame->cam_from_world = g;
-      inliers = SearchAndOptimize(*map, window.landmarks, g, options_.search_radius_wide_px, frame, &matches);
-      if (inliers >= options_.min_inliers) {
+      if (wide_from(yawed * guess)) {
         result.recovery_yaw_deg = signed_yaw;
         break;
       }
