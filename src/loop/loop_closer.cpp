@@ -99,18 +99,33 @@ Vocabulary LoadVocabulary(const LoopClosingOptions& options) {
 }
 
 
-// Path length along the keyframes (by time) from a to b.
-double PathLength(const mapping::Map& map, KeyframeId a, KeyframeId b) {
-  double ta = map.keyframe(a).timestamp_s, tb = map.keyframe(b).timestamp_s;
-  if (ta > tb) std::swap(ta, tb);
-  std::vector<std::pair<double, Eigen::Vector3d>> centres;
+// Keyframes up to time t, latest first, each with the path length along the
+// keyframes (by time) from it to the latest.
+std::vector<std::pair<KeyframeId, double>> PathsBackFrom(const mapping::Map& map, double t) {
+  std::vector<std::pair<double, KeyframeId>> by_time;
   for (const auto& [id, k] : map.keyframes()) {
-    if (k.timestamp_s >= ta && k.timestamp_s <= tb) centres.emplace_back(k.timestamp_s, k.CentreInWorld());
+    if (k.timestamp_s <= t) by_time.emplace_back(k.timestamp_s, id);
   }
-  std::sort(centres.begin(), centres.end(), [](const auto& x, const auto& y) { return x.first < y.first; });
-  double len = 0;
-  for (size_t i = 1; i < centres.size(); ++i) len += (centres[i].second - centres[i - 1].second).norm();
-  return len;
+  std::sort(by_time.begin(), by_time.end());
+  std::vector<std::pair<KeyframeId, double>> out;
+  double path = 0;
+  for (size_t i = by_time.size(); i-- > 0;) {
+    if (i + 1 < by_time.size()) {
+      path += (map.keyframe(by_time[i].second).CentreInWorld() - map.keyframe(by_time[i + 1].second).CentreInWorld())
+                  .norm();
+    }
+    out.emplace_back(by_time[i].second, path);
+  }
+  return out;
+}
+
+// Path length along the keyframes (by time) between a and b.
+double PathLength(const mapping::Map& map, KeyframeId a, KeyframeId b) {
+  if (map.keyframe(a).timestamp_s > map.keyframe(b).timestamp_s) std::swap(a, b);
+  for (const auto& [id, path] : PathsBackFrom(map, map.keyframe(b).timestamp_s)) {
+    if (id == a) return path;
+  }
+  return 0;
 }
 
 // The projection check (see LoopClosingOptions): from v.candidate_from_query
@@ -238,19 +253,8 @@ std::vector<std::pair<KeyframeId, bool>> LoopCloser::DetectCandidates(const mapp
     }
   }
   if (options_.spatial_candidates > 0) {
-    // Path length from each keyframe to the query along the keyframes by time.
-    std::vector<std::pair<double, KeyframeId>> by_time;
-    for (const auto& [id, k] : map.keyframes()) {
-      if (k.timestamp_s <= q.timestamp_s) by_time.emplace_back(k.timestamp_s, id);
-    }
-    std::sort(by_time.begin(), by_time.end());
     std::vector<std::pair<double, KeyframeId>> near;  // (BoW score, keyframe)
-    double path = 0;
-    for (size_t i = by_time.size(); i-- > 0;) {
-      const KeyframeId id = by_time[i].second;
-      if (i + 1 < by_time.size()) {
-        path += (map.keyframe(id).CentreInWorld() - map.keyframe(by_time[i + 1].second).CentreInWorld()).norm();
-      }
+    for (const auto& [id, path] : PathsBackFrom(map, q.timestamp_s)) {
       if (exclude.count(id) || !database_.Contains(id)) continue;
       const double d = (map.keyframe(id).CentreInWorld() - q.CentreInWorld()).norm();
       if (d > options_.spatial_radius_m + options_.spatial_radius_fraction * path) continue;
