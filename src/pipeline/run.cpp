@@ -11,6 +11,7 @@
 #include "hdpv/core/logging.h"
 #include "hdpv/core/progress.h"
 #include "hdpv/eval/evaluate.h"
+#include "hdpv/eval/loop_eval.h"
 #include "hdpv/io/trajectory.h"
 #include "hdpv/pipeline/report.h"
 #include "hdpv/pipeline/run_output.h"
@@ -54,6 +55,25 @@ io::Trajectory ToTrajectory(const std::vector<std::pair<double, geometry::Rigid3
   io::Trajectory t;
   for (const auto& [ts, p] : poses) t.push_back({ts, p});
   return t;
+}
+
+// Revisit events no closure fell into: did tracking re-observe the place?
+// (An event keyframe shares >= min_shared landmarks with a keyframe around
+// the place.)
+void MarkReobserved(const mapping::Map& map, int min_shared, eval::LoopEvalResult* loops) {
+  for (eval::RevisitEvent& e : loops->events) {
+    if (e.closed) continue;
+    const int place_last = e.place_frame + (e.last_frame - e.first_frame) + 10;
+    for (const auto& [id, kf] : map.keyframes()) {
+      const int f = static_cast<int>(kf.frame.value);
+      if (f < e.first_frame || f > e.last_frame) continue;
+      for (const auto& [other, w] : map.Covisible(id, min_shared)) {
+        const int g = static_cast<int>(map.keyframe(other).frame.value);
+        e.reobserved = e.reobserved || (g >= e.place_frame - 10 && g <= place_last);
+      }
+      if (e.reobserved) break;
+    }
+  }
 }
 
 }  // namespace
@@ -116,7 +136,7 @@ RunSummary RunSlam(const RunRequest& request) {
     core::WriteFileAtomically(out.File("loops.csv"), [&](std::ostream& o) {
       o << "query_frame,candidate_frame,closed,bow_score,inliers_3d,pose_inliers,scale,correction_m,time_s,reason\n";
       for (const auto& l : slam.loop_records()) {
-        o << l.attempt.query_frame << "," << l.attempt.candidate_frame << "," << (l.attempt.closed ? 1 : 0) << ","
+        o << l.query_frame << "," << l.candidate_frame << "," << (l.result.closed ? 1 : 0) << ","
           << Num(l.result.bow_score) << "," << l.result.inliers << "," << l.result.pose_inliers << ","
           << Num(l.result.scale) << "," << Num(l.result.correction_m) << "," << Num(l.result.time_s) << ",\""
           << l.result.reason << "\"\n";
@@ -179,26 +199,13 @@ RunSummary RunSlam(const RunRequest& request) {
   std::optional<eval::LoopEvalResult> loop_ev;
   if (ev && options.loop_closing.enabled) {
     std::vector<eval::LoopAttempt> attempts;
-    for (const auto& l : slam.loop_records()) attempts.push_back(l.attempt);
-    loop_ev = eval::EvaluateLoops(dataset.GroundTruthPoses(), attempts, options.evaluation.loops);
-    // Events no closure fell into: did tracking re-observe the place? (Its
-    // keyframes share landmarks with the keyframes around the place.)
-    const int min_shared = options.loop_closing.covisible_min_weight;
-    for (eval::RevisitEvent& e : loop_ev->events) {
-      if (e.closed) continue;
-      const int place_last = e.place_frame + (e.last_frame - e.first_frame) + 10;
-      for (const auto& [id, kf] : slam.map().keyframes()) {
-        const int f = static_cast<int>(kf.frame.value);
-        if (f < e.first_frame || f > e.last_frame || e.reobserved) continue;
-        for (const auto& [other, w] : slam.map().Covisible(id, min_shared)) {
-          const int g = static_cast<int>(slam.map().keyframe(other).frame.value);
-          if (g >= e.place_frame - 10 && g <= place_last) {
-            e.reobserved = true;
-            break;
-          }
-        }
-      }
+    for (const auto& l : slam.loop_records()) {
+      const geometry::Sim3d& s = l.result.candidate_from_query;
+      attempts.push_back({l.query_frame, l.candidate_frame, l.result.closed,
+                          geometry::Rigid3d(s.rotation.normalized(), s.translation)});
     }
+    loop_ev = eval::EvaluateLoops(dataset.GroundTruthPoses(), attempts, options.evaluation.loops);
+    MarkReobserved(slam.map(), options.loop_closing.covisible_min_weight, &*loop_ev);
     json << ",\n  \"loop_evaluation\": " << eval::ToJson(*loop_ev);
   }
   if (ev) json << ",\n  \"evaluation\": " << eval::ToJson(*ev);

@@ -167,13 +167,10 @@ void SlamSystem::CloseLoops(KeyframeId kf, FrameRecord* record, StageTimes* time
   stats_.loop_s = loop_closer_->total_time_s();
   if (r.detected) {
     LoopRecord rec;
-    rec.attempt.query_frame = static_cast<int>(map_.keyframe(kf).frame.value);
+    rec.query_frame = static_cast<int>(map_.keyframe(kf).frame.value);
     if (const mapping::Keyframe* c = map_.FindKeyframe(r.candidate)) {
-      rec.attempt.candidate_frame = static_cast<int>(c->frame.value);
+      rec.candidate_frame = static_cast<int>(c->frame.value);
     }
-    rec.attempt.closed = r.closed;
-    rec.attempt.candidate_from_query = geometry::Rigid3d(r.candidate_from_query.rotation.normalized(),
-                                                         r.candidate_from_query.translation);
     rec.result = r;
     loop_records_.push_back(rec);
     HDPV_LOG_INFO("frame {}: loop {} keyframe {} -> {} (score {:.3f}, {} 3D inliers, {} pose inliers, scale {:.4f}, "

@@ -10,7 +10,6 @@
 #include "hdpv/depth/densifier.h"
 #include "hdpv/features/feature_extractor.h"
 #include "hdpv/io/yuto_dataset.h"
-#include "hdpv/eval/loop_eval.h"
 #include "hdpv/loop/loop_closer.h"
 #include "hdpv/mapping/map.h"
 #include "hdpv/pipeline/options.h"
@@ -70,7 +69,7 @@ class SlamSystem {
   const SlamStats& stats() const { return stats_; }
   // Every loop candidate that reached geometric verification, in order.
   struct LoopRecord {
-    eval::LoopAttempt attempt;  // frames and transform, for the ground-truth check
+    int query_frame = 0, candidate_frame = 0;  // dataset frame indices (keyframes may be culled later)
     loop::LoopResult result;
   };
   const std::vector<LoopRecord>& loop_records() const { return loop_records_; }
