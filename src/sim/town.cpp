@@ -135,8 +135,11 @@ std::vector<GridPos> RoutePattern(const SimOptions& o, const StreetNetwork& n, R
       if (steps >= next_loop) {
         const GridPos side = rng.Bernoulli(0.5) ? GridPos{-dir.y, dir.x} : GridPos{dir.y, -dir.x};
         const size_t before = route.size();
-        if (AppendLoop(n, dir, side, k, &route) ||
-            AppendLoop(n, dir, {-side.x, -side.y}, k, &route)) {
+        const bool first = AppendLoop(n, dir, side, k, &route);
+        if (first || AppendLoop(n, dir, {-side.x, -side.y}, k, &route)) {
+          // The loop's last leg runs side-back: that is the heading now (the
+          // old dir would let the next pick be a U-turn back up that leg).
+          dir = first ? GridPos{-side.x, -side.y} : side;
           steps += static_cast<int>(route.size() - before);
           next_loop += loop_every;
           continue;

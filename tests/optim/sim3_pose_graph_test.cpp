@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "hdpv/core/error.h"
+#include "hdpv/optim/sim3_edge.h"
 #include "hdpv/optim/sim3_manifold.h"
 
 namespace hdpv::optim {
@@ -152,59 +153,113 @@ TEST(Sim3PoseGraph, RejectsBadInput) {
   EXPECT_THROW(bad.Check(), core::OptionError);
 }
 
-// The autodiff Jacobian of the edge, taken through the manifold, against
-// central differences of the residual under Plus. Checks the Jet path of
+// Largest deviation of an edge's Jacobians, taken through the manifold, from
+// central differences of its residual under Plus, relative to the column.
+double WorstJacobianError(const ceres::CostFunction& cost, const Sim3d& si, const Sim3d& sj) {
+  const Sim3Manifold m;
+  double xi[8], xj[8];
+  Sim3ToAmbient(si, xi);
+  Sim3ToAmbient(sj, xj);
+  const double* params[2] = {xi, xj};
+  double r[7];
+  Eigen::Matrix<double, 7, 8, Eigen::RowMajor> Ji, Jj;
+  double* jac[2] = {Ji.data(), Jj.data()};
+  EXPECT_TRUE(cost.Evaluate(params, r, jac));
+  Eigen::Matrix<double, 8, 7, Eigen::RowMajor> Pi, Pj;
+  m.PlusJacobian(xi, Pi.data());
+  m.PlusJacobian(xj, Pj.data());
+  const Eigen::Matrix<double, 7, 7> Ti = Ji * Pi, Tj = Jj * Pj;
+  const double h = 1e-6;
+  double worst = 0;
+  for (int which = 0; which < 2; ++which) {
+    for (int c = 0; c < 7; ++c) {
+      double xp[8], xm[8];
+      Vec7 dp = Vec7::Zero(), dm = Vec7::Zero();
+      dp(c) = h;
+      dm(c) = -h;
+      m.Plus(which == 0 ? xi : xj, dp.data(), xp);
+      m.Plus(which == 0 ? xi : xj, dm.data(), xm);
+      const double* pp[2] = {which == 0 ? xp : xi, which == 0 ? xj : xp};
+      const double* pm[2] = {which == 0 ? xm : xi, which == 0 ? xj : xm};
+      Eigen::Matrix<double, 7, 1> rp, rm;
+      cost.Evaluate(pp, rp.data(), nullptr);
+      cost.Evaluate(pm, rm.data(), nullptr);
+      const Eigen::Matrix<double, 7, 1> numeric = (rp - rm) / (2 * h);
+      const Eigen::Matrix<double, 7, 1> analytic = which == 0 ? Ti.col(c) : Tj.col(c);
+      worst = std::max(worst, (numeric - analytic).norm() / (1 + numeric.norm()));
+    }
+  }
+  return worst;
+}
+
+Matrix7d TestInformation() {
+  Matrix7d info = Matrix7d::Identity();
+  info(0, 3) = info(3, 0) = 0.3;
+  info(6, 6) = 5.0;
+  return info;
+}
+
+// The autodiff Jacobian against central differences. Checks the Jet path of
 // Sim3T::Log in both its small-angle and general branches.
 TEST(Sim3RelativeEdgeCost, JacobianMatchesNumeric) {
   std::mt19937 rng(11);
   std::normal_distribution<double> n(0.0, 1.0);
-  const Sim3Manifold m;
   for (int trial = 0; trial < 6; ++trial) {
     Vec7 a, b, z;
-    for (int c = 0; c < 7; ++c) {
-      a(c) = n(rng);
-      b(c) = n(rng);
-      z(c) = n(rng);
-    }
+    for (int c = 0; c < 7; ++c) a(c) = n(rng), b(c) = n(rng), z(c) = n(rng);
     const Sim3d si = Sim3d::Exp(a), sj = Sim3d::Exp(b);
     // Half the trials with a near-consistent measurement (error ~1e-5).
     const Sim3d meas = trial % 2 ? si * sj.Inverse() * Sim3d::Exp(1e-5 * z) : Sim3d::Exp(z);
-    Matrix7d info = Matrix7d::Identity();
-    info(0, 3) = info(3, 0) = 0.3;
-    info(6, 6) = 5.0;
-    std::unique_ptr<ceres::CostFunction> cost(Sim3RelativeEdgeCost::Create(meas, info));
+    std::unique_ptr<ceres::CostFunction> cost(Sim3RelativeEdgeCost::Create(meas, TestInformation()));
+    EXPECT_LT(WorstJacobianError(*cost, si, sj), 1e-6) << "trial " << trial;
+  }
+}
+
+// The analytic edge: same residual as the autodiff one; Jacobians exact to
+// 1e-6 for edge errors of pose-graph size (rotation/scale up to ~0.5) and
+// within 1 % (series truncation) for errors of 1-3 rad.
+TEST(Sim3RelativeEdgeAnalyticCost, MatchesAutodiffResidualAndNumericJacobian) {
+  std::mt19937 rng(12);
+  std::normal_distribution<double> n(0.0, 1.0);
+  for (int trial = 0; trial < 12; ++trial) {
+    Vec7 a, b, z;
+    for (int c = 0; c < 7; ++c) a(c) = 2 * n(rng), b(c) = 2 * n(rng), z(c) = n(rng);
+    const double error_scale = trial < 4 ? 1e-5 : trial < 10 ? 0.25 : 1.0;
+    const Sim3d si = Sim3d::Exp(a), sj = Sim3d::Exp(b);
+    const Sim3d meas = si * sj.Inverse() * Sim3d::Exp(error_scale * z);
+    const Sim3RelativeEdgeAnalyticCost analytic(meas, TestInformation());
+    std::unique_ptr<ceres::CostFunction> autodiff(Sim3RelativeEdgeCost::Create(meas, TestInformation()));
     double xi[8], xj[8];
     Sim3ToAmbient(si, xi);
     Sim3ToAmbient(sj, xj);
     const double* params[2] = {xi, xj};
-    double r[7];
-    Eigen::Matrix<double, 7, 8, Eigen::RowMajor> Ji, Jj;
-    double* jac[2] = {Ji.data(), Jj.data()};
-    ASSERT_TRUE(cost->Evaluate(params, r, jac));
-    Eigen::Matrix<double, 8, 7, Eigen::RowMajor> Pi, Pj;
-    m.PlusJacobian(xi, Pi.data());
-    m.PlusJacobian(xj, Pj.data());
-    const Eigen::Matrix<double, 7, 7> Ti = Ji * Pi, Tj = Jj * Pj;
-    const double h = 1e-6;
-    for (int which = 0; which < 2; ++which) {
-      for (int c = 0; c < 7; ++c) {
-        double xp[8], xm[8];
-        Vec7 dp = Vec7::Zero(), dm = Vec7::Zero();
-        dp(c) = h;
-        dm(c) = -h;
-        m.Plus(which == 0 ? xi : xj, dp.data(), xp);
-        m.Plus(which == 0 ? xi : xj, dm.data(), xm);
-        const double* pp[2] = {which == 0 ? xp : xi, which == 0 ? xj : xp};
-        const double* pm[2] = {which == 0 ? xm : xi, which == 0 ? xj : xm};
-        Eigen::Matrix<double, 7, 1> rp, rm;
-        cost->Evaluate(pp, rp.data(), nullptr);
-        cost->Evaluate(pm, rm.data(), nullptr);
-        const Eigen::Matrix<double, 7, 1> numeric = (rp - rm) / (2 * h);
-        const Eigen::Matrix<double, 7, 1> analytic = which == 0 ? Ti.col(c) : Tj.col(c);
-        EXPECT_LT((numeric - analytic).norm(), 1e-6 * (1 + numeric.norm()))
-            << "trial " << trial << " vertex " << which << " column " << c;
-      }
-    }
+    Vec7 ra, rb;
+    ASSERT_TRUE(analytic.Evaluate(params, ra.data(), nullptr));
+    ASSERT_TRUE(autodiff->Evaluate(params, rb.data(), nullptr));
+    EXPECT_LT((ra - rb).norm(), 1e-9 * (1 + rb.norm())) << "trial " << trial;
+    EXPECT_LT(WorstJacobianError(analytic, si, sj), error_scale < 0.5 ? 1e-6 : 1e-2) << "trial " << trial;
+  }
+}
+
+// Ad and ad against their definitions on 4x4 matrices.
+TEST(Sim3Adjoint, MatchesConjugationAndCommutator) {
+  std::mt19937 rng(13);
+  std::normal_distribution<double> n(0.0, 1.0);
+  auto hat = [](const Vec7& xi) {
+    Eigen::Matrix4d X = Eigen::Matrix4d::Zero();
+    X.block<3, 3>(0, 0) = xi(6) * Eigen::Matrix3d::Identity() + geometry::Hat(Eigen::Vector3d(xi.head<3>()));
+    X.block<3, 1>(0, 3) = xi.segment<3>(3);
+    return X;
+  };
+  for (int trial = 0; trial < 5; ++trial) {
+    Vec7 a, x, y;
+    for (int c = 0; c < 7; ++c) a(c) = n(rng), x(c) = n(rng), y(c) = n(rng);
+    const Sim3d S = Sim3d::Exp(a);
+    const Eigen::Matrix4d M = S.ToMatrix();
+    const Eigen::Matrix4d conj = M * hat(x) * M.inverse();
+    EXPECT_LT((hat(Sim3Adjoint(ToSim3T(S)) * x) - conj).norm(), 1e-9 * (1 + conj.norm()));
+    const Eigen::Matrix4d comm = hat(x) * hat(y) - hat(y) * hat(x);
+    EXPECT_LT((hat(Sim3SmallAdjoint(x) * y) - comm).norm(), 1e-12 * (1 + comm.norm()));
   }
 }
 

@@ -113,10 +113,13 @@ TEST(SimTown, EveryPresetRouteIsLongEnough) {
 // rounding peaks a little above the mean), left or right. Known gap: the
 // random_loops routes (seqC, seqD) still have rare ~1 m cusps where a jittered
 // node doubles back; tracking survives them with its yaw recovery.
-TEST(SimTrajectory, CornersHaveACarsTurningRadius) {
-  for (const std::string name : {"sample", "seqA"}) {
+// Every preset's driving line: a car's turning radius everywhere, on the road
+// (near the lane it follows), and no U-turns (heading reversed within a few
+// metres), which a block-grid route never needs.
+TEST(SimTrajectory, CornersHaveACarsTurningRadiusInEveryPreset) {
+  for (const std::string name : {"sample", "seqA", "seqB", "seqC", "seqD"}) {
     sim::SimOptions o = sim::PresetOptions(name);
-    o.route.length_m = std::min(o.route.length_m, 1200.0);
+    o.route.length_m = std::min(o.route.length_m, 2500.0);
     const sim::Town town = sim::BuildTown(o);
     const sim::VehicleTrajectory traj(town.route_centre, town.route_node_arclength, o.route, o.seed);
     double max_curvature = 0, max_s = 0;
@@ -129,8 +132,27 @@ TEST(SimTrajectory, CornersHaveACarsTurningRadius) {
       if (k > max_curvature) max_s = s;
       max_curvature = std::max(max_curvature, k);
     }
-    EXPECT_LT(max_curvature, 1 / 3.3) << name << ": tightest radius " << 1 / max_curvature << " m at " << max_s << " m of "
-                                   << traj.length();
+    EXPECT_LT(max_curvature, 1 / 5.0) << name << ": tightest radius " << 1 / max_curvature << " m at " << max_s
+                                      << " m of " << traj.length();
+    // On the road: every driven point at least 0.5 m inside the curb, i.e.
+    // within road_half_width - 0.5 of a centre line of the route (a corner's
+    // road area is the union of its streets' strips).
+    double worst = 0, worst_s = 0;
+    for (double s = 0; s < traj.length(); s += 1.0) {
+      const Eigen::Vector2d p = traj.PositionAtDistance(s);
+      double best = 1e9;
+      for (const auto& q : town.route_centre) best = std::min(best, (q - p).squaredNorm());
+      if (std::sqrt(best) > worst) worst_s = s;
+      worst = std::max(worst, std::sqrt(best));
+    }
+    EXPECT_LT(worst, o.town.road_half_width_m - 0.5) << name << " at " << worst_s << " m";
+    // No U-turn: over any 15 m the heading turns by less than 150 degrees.
+    for (double s = 0; s + 15.5 < traj.length(); s += 1.0) {
+      const Eigen::Vector2d d0 = traj.PositionAtDistance(s + 0.5) - traj.PositionAtDistance(s);
+      const Eigen::Vector2d d1 = traj.PositionAtDistance(s + 15.5) - traj.PositionAtDistance(s + 15.0);
+      const double cosang = d0.normalized().dot(d1.normalized());
+      ASSERT_GT(cosang, std::cos(150.0 * M_PI / 180)) << name << ": U-turn at " << s << " m";
+    }
   }
 }
 

@@ -23,7 +23,7 @@
 namespace hdpv::eval {
 
 struct LoopEvalOptions {
-  double revisit_radius_m = 3.0;
+  double revisit_radius_m = 5.0;  // covers the opposite lane (2 x 1.2-1.8 m lane offset in hdpv_sim)
   double min_path_gap_m = 50.0;
   int max_gap_frames = 5;
   double min_event_m = 8.0;

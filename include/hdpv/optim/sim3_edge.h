@@ -14,6 +14,7 @@
 // W^-1 factor that a first-order "rotation vector, translation, log scale"
 // residual would drop.
 #include <ceres/autodiff_cost_function.h>
+#include <ceres/sized_cost_function.h>
 
 #include <Eigen/Core>
 #include <Eigen/Cholesky>
@@ -57,6 +58,42 @@ class Sim3RelativeEdgeCost {
 
  private:
   Sim3Td j_from_i_meas_;
+  Matrix7d sqrt_information_;
+};
+
+// Tangent-space helpers, order [omega; upsilon; sigma] (sim3_lie.h).
+using Vector7d = Eigen::Matrix<double, 7, 1>;
+// Ad(S): S Exp(xi) S^-1 = Exp(Ad(S) xi). With S = (R, t, s), conjugating the
+// algebra element [[sigma I + [omega]^, upsilon], [0, 0]] gives
+//   omega' = R omega,  upsilon' = s R upsilon + [t]^ R omega - sigma t,  sigma' = sigma.
+Matrix7d Sim3Adjoint(const Sim3Td& S);
+// ad(xi) eta = [xi^, eta^]: the commutator of the two algebra elements,
+//   [[ [omega]^, 0, 0 ], [ [upsilon]^, sigma I + [omega]^, -upsilon ], [0, 0, 0]].
+Matrix7d Sim3SmallAdjoint(const Vector7d& xi);
+// Inverse left Jacobian, Log(Exp(d) Exp(xi)) = xi + Jl^-1(xi) d + O(d^2):
+// the Bernoulli series sum_n B_n / n! ad(xi)^n, kept to n = 8. ad's
+// eigenvalues are 0, sigma and +-i theta (+ sigma), and its upsilon rows are
+// linear in upsilon, so the series converges for |sigma|, theta < 2 pi at any
+// translation; the dropped terms are ~2e-8 |ad|^10, below 1e-10 for the
+// rotation and scale errors (< 0.5) that pose-graph edges have.
+Matrix7d Sim3LeftJacobianInverse(const Vector7d& xi);
+
+// The same residual as Sim3RelativeEdgeCost with analytic Jacobians (the
+// pose graph's hot loop: ~6x cheaper than autodiff through Log). With the
+// manifold's left perturbation S <- Exp(d) S and E = Z^-1 S_i S_j^-1, e = Log(E):
+//   S_i: E' = Z^-1 Exp(d_i) Z E = Exp(Ad(Z^-1) d_i) E  -> de/dd_i =  Jl^-1(e) Ad(Z^-1)
+//   S_j: E' = E Exp(-d_j) = Exp(-Ad(E) d_j) E           -> de/dd_j = -Jl^-1(e) Ad(E)
+// Ceres wants Jacobians in the 8 ambient coordinates and multiplies them by
+// the manifold's PlusJacobian P; we return J_tangent * M with M the
+// MinusJacobian, since M P = I.
+class Sim3RelativeEdgeAnalyticCost : public ceres::SizedCostFunction<7, 8, 8> {
+ public:
+  Sim3RelativeEdgeAnalyticCost(const geometry::Sim3d& i_from_j, const Matrix7d& information);
+  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override;
+
+ private:
+  Sim3Td j_from_i_meas_;
+  Matrix7d ad_j_from_i_meas_;
   Matrix7d sqrt_information_;
 };
 

@@ -1,5 +1,5 @@
 #pragma once
-// The vehicle's motion along the route: a smoothed driving line in the right
+// The vehicle's motion along the route: a curvature-bounded driving line in the right
 // lane, a speed profile (cruise 3-8 m/s per street, slower in curves, full
 // stops at some intersections, limited acceleration) and small roll/pitch.
 //
