@@ -25,15 +25,20 @@ void MatchOptions::Check() const {
                     "must be in [1, 360]");
 }
 
-FeatureGrid::FeatureGrid(const FrameFeatures& frame, int cell_px) : frame_(&frame), cell_px_(cell_px) {
+FeatureGrid::FeatureGrid(const FrameFeatures& frame, int cell_px)
+    : FeatureGrid(frame.camera, frame.uv, frame.keypoints, cell_px) {}
+
+FeatureGrid::FeatureGrid(const geometry::EquirectCamera& camera, const std::vector<Eigen::Vector2d>& uv,
+                         const std::vector<cv::KeyPoint>& keypoints, int cell_px)
+    : camera_(&camera), uv_(&uv), keypoints_(&keypoints), cell_px_(cell_px) {
   HDPV_CHECK(cell_px > 0, "cell_px must be > 0");
-  const auto& cam = frame.camera;
-  cols_ = std::max(1, (cam.width() + cell_px - 1) / cell_px);
-  rows_ = std::max(1, (cam.height() + cell_px - 1) / cell_px);
+  HDPV_CHECK(uv.size() == keypoints.size(), "uv and keypoints differ in size");
+  cols_ = std::max(1, (camera.width() + cell_px - 1) / cell_px);
+  rows_ = std::max(1, (camera.height() + cell_px - 1) / cell_px);
   cells_.assign(static_cast<size_t>(cols_) * rows_, {});
-  for (size_t i = 0; i < frame.uv.size(); ++i) {
-    const int cx = std::min(cols_ - 1, cam.Col(frame.uv[i].x()) / cell_px);
-    const int cy = std::min(rows_ - 1, cam.Row(frame.uv[i].y()) / cell_px);
+  for (size_t i = 0; i < uv.size(); ++i) {
+    const int cx = std::min(cols_ - 1, camera.Col(uv[i].x()) / cell_px);
+    const int cy = std::min(rows_ - 1, camera.Row(uv[i].y()) / cell_px);
     cells_[static_cast<size_t>(cy) * cols_ + cx].push_back(static_cast<int>(i));
   }
 }
@@ -41,7 +46,7 @@ FeatureGrid::FeatureGrid(const FrameFeatures& frame, int cell_px) : frame_(&fram
 std::vector<int> FeatureGrid::InRadius(const Eigen::Vector2d& uv, double radius, int min_level,
                                        int max_level) const {
   std::vector<int> out;
-  const auto& cam = frame_->camera;
+  const auto& cam = *camera_;
   if (!(radius >= 0) || !std::isfinite(uv.x()) || !std::isfinite(uv.y())) return out;
   const double r2 = radius * radius;
   const int cy0 = std::max(0, static_cast<int>(std::floor((uv.y() - radius) / cell_px_)));
@@ -55,11 +60,11 @@ std::vector<int> FeatureGrid::InRadius(const Eigen::Vector2d& uv, double radius,
     for (int k = 0; k < ncols; ++k) {
       const int cx = ((cx_start + k) % cols_ + cols_) % cols_;
       for (int i : cells_[static_cast<size_t>(cy) * cols_ + cx]) {
-        const int level = frame_->keypoints[static_cast<size_t>(i)].octave;
+        const int level = (*keypoints_)[static_cast<size_t>(i)].octave;
         if (min_level >= 0 && level < min_level) continue;
         if (max_level >= 0 && level > max_level) continue;
-        const double du = cam.WrapDeltaU(frame_->uv[static_cast<size_t>(i)].x() - uv.x());
-        const double dv = frame_->uv[static_cast<size_t>(i)].y() - uv.y();
+        const double du = cam.WrapDeltaU((*uv_)[static_cast<size_t>(i)].x() - uv.x());
+        const double dv = (*uv_)[static_cast<size_t>(i)].y() - uv.y();
         if (du * du + dv * dv <= r2) out.push_back(i);
       }
     }

@@ -6,41 +6,12 @@
 
 namespace hdpv::tracking {
 
-FeatureGrid::FeatureGrid(const mapping::Keyframe& frame, int cell_px)
-    : frame_(&frame), cell_px_(cell_px) {
-  cols_ = std::max(1, (frame.camera.width() + cell_px - 1) / cell_px);
-  rows_ = std::max(1, (frame.camera.height() + cell_px - 1) / cell_px);
-  cells_.resize(static_cast<size_t>(cols_) * rows_);
-  for (int i = 0; i < frame.NumFeatures(); ++i) {
-    const int c = std::clamp(static_cast<int>(frame.uv[i].x() / cell_px), 0, cols_ - 1);
-    const int r = std::clamp(static_cast<int>(frame.uv[i].y() / cell_px), 0, rows_ - 1);
-    cells_[static_cast<size_t>(r) * cols_ + c].push_back(i);
-  }
-}
-
-void FeatureGrid::Query(const Eigen::Vector2d& uv, double radius_px, std::vector<int>* out) const {
-  out->clear();
-  const auto& cam = frame_->camera;
-  const int r0 = std::max(0, static_cast<int>(std::floor((uv.y() - radius_px) / cell_px_)));
-  const int r1 = std::min(rows_ - 1, static_cast<int>(std::floor((uv.y() + radius_px) / cell_px_)));
-  const int c0 = static_cast<int>(std::floor((uv.x() - radius_px) / cell_px_));
-  const int c1 = static_cast<int>(std::floor((uv.x() + radius_px) / cell_px_));
-  const int span = std::min(c1 - c0, cols_ - 1);
-  const double r2 = radius_px * radius_px;
-  for (int r = r0; r <= r1; ++r) {
-    for (int k = 0; k <= span; ++k) {
-      const int c = ((c0 + k) % cols_ + cols_) % cols_;  // wrap across the seam
-      for (int i : cells_[static_cast<size_t>(r) * cols_ + c]) {
-        const double du = cam.WrapDeltaU(frame_->uv[i].x() - uv.x());
-        const double dv = frame_->uv[i].y() - uv.y();
-        if (du * du + dv * dv <= r2) out->push_back(i);
-      }
-    }
-  }
+features::FeatureGrid MakeFeatureGrid(const mapping::Keyframe& frame) {
+  return features::FeatureGrid(frame.camera, frame.uv, frame.keypoints);
 }
 
 ProjectionMatchStats MatchByProjection(const mapping::Map& map, const std::vector<LandmarkId>& landmarks,
-                                       const geometry::Rigid3d& cam_from_world, const FeatureGrid& grid,
+                                       const geometry::Rigid3d& cam_from_world, const features::FeatureGrid& grid,
                                        const ProjectionMatchOptions& options, mapping::Keyframe* frame,
                                        std::vector<int>* dist, std::vector<LandmarkId>* visible) {
   ProjectionMatchStats stats;
@@ -71,12 +42,12 @@ ProjectionMatchStats MatchByProjection(const mapping::Map& map, const std::vecto
       octave = std::clamp(octave, 0, map.options().orb_levels - 1);
     }
     const double radius = options.radius_px * std::pow(scale, octave);
-    grid.Query(uv, radius, &candidates);
+    const bool by_level = lm->max_distance_m > 0;
+    candidates = grid.InRadius(uv, radius, by_level ? std::max(0, octave - 1) : -1, by_level ? octave + 1 : -1);
     int best = std::numeric_limits<int>::max(), second = std::numeric_limits<int>::max(), best_i = -1;
     int best_oct = -1, second_oct = -1;
     for (int i : candidates) {
       const int o = frame->keypoints[i].octave;
-      if (lm->max_distance_m > 0 && (o < octave - 1 || o > octave + 1)) continue;
       const int d = mapping::HammingDistance(lm->descriptor, frame->descriptors.row(i));
       if (d < best) {
         second = best;
@@ -102,7 +73,7 @@ ProjectionMatchStats MatchByProjection(const mapping::Map& map, const std::vecto
 int SearchAndOptimizePose(const mapping::Map& map, const std::vector<LandmarkId>& landmarks,
                           const geometry::Rigid3d& guess, const ProjectionMatchOptions& match,
                           const optim::PoseOptimizer& optimizer, mapping::Keyframe* frame, int* matches) {
-  const FeatureGrid grid(*frame);
+  const features::FeatureGrid grid = MakeFeatureGrid(*frame);
   std::vector<int> dist;
   MatchByProjection(map, landmarks, guess, grid, match, frame, &dist);
 

@@ -6,24 +6,15 @@
 #include <vector>
 
 #include "hdpv/core/ids.h"
+#include "hdpv/features/matcher.h"
 #include "hdpv/mapping/keyframe.h"
 #include "hdpv/mapping/map.h"
 #include "hdpv/optim/pose_optimizer.h"
 
 namespace hdpv::tracking {
 
-// A bucket grid over a frame's features for window queries.
-class FeatureGrid {
- public:
-  FeatureGrid(const mapping::Keyframe& frame, int cell_px = 16);
-  // Features whose uv lies within radius_px of uv (columns wrap).
-  void Query(const Eigen::Vector2d& uv, double radius_px, std::vector<int>* out) const;
-
- private:
-  const mapping::Keyframe* frame_;
-  int cell_px_, cols_, rows_;
-  std::vector<std::vector<int>> cells_;
-};
+// Window queries over a keyframe's features: features::FeatureGrid.
+features::FeatureGrid MakeFeatureGrid(const mapping::Keyframe& frame);
 
 struct ProjectionMatchOptions {
   double radius_px = 10.0;  // window radius at octave 0, grows with the scale factor^octave
@@ -43,7 +34,7 @@ struct ProjectionMatchStats {
 // smaller descriptor distance) and *dist (per feature, -1 = none).
 // visible (optional) receives the landmarks that projected into the view.
 ProjectionMatchStats MatchByProjection(const mapping::Map& map, const std::vector<LandmarkId>& landmarks,
-                                       const geometry::Rigid3d& cam_from_world, const FeatureGrid& grid,
+                                       const geometry::Rigid3d& cam_from_world, const features::FeatureGrid& grid,
                                        const ProjectionMatchOptions& options, mapping::Keyframe* frame,
                                        std::vector<int>* dist, std::vector<LandmarkId>* visible = nullptr);
 
