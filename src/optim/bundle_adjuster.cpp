@@ -10,7 +10,7 @@ namespace hdpv::optim {
 void BundleAdjuster::Options::Check() const {
   core::CheckOption(max_iterations >= 1, "max_iterations", "must be >= 1");
   core::CheckOption(refine_iterations >= 0, "refine_iterations", "must be >= 0");
-  core::CheckOption(max_time_s > 0, "max_time_s", "must be > 0");
+  core::CheckOption(max_time_s >= 0, "max_time_s", "must be >= 0");
   core::CheckOption(chi2_threshold > 0, "chi2_threshold", "must be > 0");
   core::CheckOption(range_chi2_threshold > 0, "range_chi2_threshold", "must be > 0");
   core::CheckOption(range_noise.a_m > 0, "range_sigma_a_m", "must be > 0");
@@ -117,7 +117,7 @@ BAResult BundleAdjuster::Solve(BAProblem* problem) const {
         options_.suitesparse ? ceres::SUITE_SPARSE : ceres::EIGEN_SPARSE;
     so.linear_solver_ordering.reset(ordering);
     so.max_num_iterations = iterations;
-    so.max_solver_time_in_seconds = options_.max_time_s;
+    if (options_.max_time_s > 0) so.max_solver_time_in_seconds = options_.max_time_s;
     so.num_threads = options_.num_threads;
     so.logging_type = ceres::SILENT;
     ceres::Solve(so, &p, summary);

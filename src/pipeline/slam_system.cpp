@@ -228,7 +228,8 @@ void SlamSystem::ProcessFrame(const io::Frame& frame, double load_ms) {
     if (last_ && prev_) extra.push_back((last_->second * prev_->second.Inverse()) * last_->second);
     const tracking::TrackResult tr = tracker_.Track(&map_, reference_, frames_since_keyframe_, &current, extra);
     if (tr.extra_guess > 0) {
-      HDPV_LOG_INFO("frame {}: tracked from the per-frame motion guess ({} inliers)", frame.index, tr.inliers);
+      HDPV_LOG_INFO("frame {}: tracked from the per-frame motion guess ({} inliers{})", frame.index, tr.inliers,
+                    tr.competing_guess_won ? ", more than the constant-velocity guess" : "");
     }
     times.tracking = sw.ElapsedMs();
     record.inliers = tr.inliers;

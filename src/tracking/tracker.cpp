@@ -16,6 +16,7 @@ void TrackerOptions::Check() const {
   CheckOption(min_inliers >= 6, "min_inliers", "must be >= 6");
   CheckOption(recovery_yaw_step_deg >= 0 && recovery_yaw_step_deg <= 180, "recovery_yaw_step_deg",
               "must be in [0, 180]");
+  CheckOption(competing_guess_min_m >= 0, "competing_guess_min_m", "must be >= 0");
   CheckOption(recovery_yaw_max_deg >= 0 && recovery_yaw_max_deg <= 180, "recovery_yaw_max_deg",
               "must be in [0, 180]");
   CheckOption(max_frames_between_keyframes >= 1, "max_frames_between_keyframes", "must be >= 1");
@@ -60,8 +61,31 @@ TrackResult Tracker::Track(mapping::Map* map, KeyframeId reference, int frames_s
     result.used_wide_search = true;
     wide_from(guess);
   }
-  for (size_t k = 0; k < extra_guesses.size() && inliers < options_.min_inliers; ++k) {
-    if (wide_from(extra_guesses[k])) result.extra_guess = static_cast<int>(k) + 1;
+  for (size_t k = 0; k < extra_guesses.size(); ++k) {
+    const geometry::Rigid3d& g = extra_guesses[k];
+    if (inliers < options_.min_inliers) {
+      if (wide_from(g)) result.extra_guess = static_cast<int>(k) + 1;
+      continue;
+    }
+    const double apart = (g.Inverse().translation - guess.Inverse().translation).norm();
+    if (options_.competing_guess_min_m <= 0 || apart < options_.competing_guess_min_m) continue;
+    // Both tracked: keep the better (ties: the own guess).
+    const geometry::Rigid3d kept_pose = frame->cam_from_world;
+    const std::vector<LandmarkId> kept_landmarks = frame->landmarks;
+    const int kept_inliers = inliers, kept_matches = matches;
+    std::fill(frame->landmarks.begin(), frame->landmarks.end(), LandmarkId());
+    frame->cam_from_world = g;
+    inliers = SearchAndOptimize(*map, window.landmarks, g, options_.search_radius_px, frame, &matches);
+    if (inliers < options_.min_inliers) wide_from(g);
+    if (inliers > kept_inliers) {
+      result.extra_guess = static_cast<int>(k) + 1;
+      result.competing_guess_won = true;
+    } else {
+      frame->cam_from_world = kept_pose;
+      frame->landmarks = kept_landmarks;
+      inliers = kept_inliers;
+      matches = kept_matches;
+    }
   }
   for (double yaw = options_.recovery_yaw_step_deg;
        inliers < options_.min_inliers && options_.recovery_yaw_step_deg > 0 && yaw <= options_.recovery_yaw_max_deg + 1e-9;

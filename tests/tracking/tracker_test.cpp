@@ -181,6 +181,67 @@ TEST(Tracker, ExtraGuessTracksAfterAStop) {
   EXPECT_LT(geometry::TranslationDistance(frame.cam_from_world, truth), 1e-6);
 }
 
+// Rows of identical parked cars: copies of 60 landmarks, 2.5 m further along
+// x with the same descriptors, seen by the reference keyframe. A guess that
+// overshoots by exactly 2.5 m sees the copies where the frame's features are
+// and succeeds with ~60 wrong inliers; the per-frame guess near the truth
+// competes (it is > competing_guess_min_m away) and wins with all 400.
+TEST(Tracker, CompetingGuessBeatsAWrongButSuccessfulOwnGuess) {
+  std::mt19937 rng(16);
+  const geometry::EquirectCamera cam(1024, 512);
+  Scene s = MakeScene(rng, cam);
+  const Eigen::Vector3d offset(2.5, 0, 0);
+  mapping::Keyframe& ref = s.map.MutableKeyframe(s.reference);
+  std::vector<cv::Mat> descriptors{ref.descriptors};
+  for (int i = 0; i < 60; ++i) {
+    mapping::Landmark copy = s.map.landmark(s.ids[i]);
+    copy.p_in_world += offset;
+    copy.observations.clear();
+    Eigen::Vector2d uv;
+    if (!cam.Project(copy.p_in_world, &uv)) continue;
+    cv::KeyPoint k;
+    k.pt = cv::Point2f(uv.x() - 0.5f, uv.y() - 0.5f);
+    k.octave = 0;
+    ref.keypoints.push_back(k);
+    ref.uv.push_back(uv);
+    ref.bearings.push_back(copy.p_in_world.normalized());
+    ref.ranges.push_back(copy.p_in_world.norm());
+    descriptors.push_back(copy.descriptor.clone());
+    ref.landmarks.push_back(s.map.AddLandmark(copy));
+  }
+  cv::vconcat(descriptors, ref.descriptors);
+  const geometry::Rigid3d truth(Eigen::Quaterniond::Identity(), Eigen::Vector3d(-0.8, 0.0, 0.0));
+  const geometry::Rigid3d overshoot(Eigen::Quaterniond::Identity(), truth.translation - offset);
+  const geometry::Rigid3d per_frame(Eigen::Quaterniond::Identity(), Eigen::Vector3d(-0.85, 0.03, 0.0));
+  TrackerOptions o;
+  o.recovery_yaw_step_deg = 0;
+
+  o.competing_guess_min_m = 0;  // off: the wrong pose is kept
+  mapping::Keyframe fooled = MakeFrame(s, cam, truth, 0.0, rng);
+  fooled.cam_from_world = overshoot;
+  const TrackResult wrong = Tracker(o).Track(&s.map, s.reference, 1, &fooled, {per_frame});
+  ASSERT_TRUE(wrong.ok);
+  EXPECT_EQ(wrong.extra_guess, 0);
+  EXPECT_GT(geometry::TranslationDistance(fooled.cam_from_world, truth), 2.0);
+
+  o.competing_guess_min_m = 0.3;
+  mapping::Keyframe frame = MakeFrame(s, cam, truth, 0.0, rng);
+  frame.cam_from_world = overshoot;
+  const TrackResult r = Tracker(o).Track(&s.map, s.reference, 1, &frame, {per_frame});
+  ASSERT_TRUE(r.ok);
+  EXPECT_EQ(r.extra_guess, 1);
+  EXPECT_TRUE(r.competing_guess_won);
+  EXPECT_GT(r.inliers, wrong.inliers);
+  EXPECT_LT(geometry::TranslationDistance(frame.cam_from_world, truth), 1e-6);
+
+  // A guess closer than competing_guess_min_m is not tracked as a competitor.
+  mapping::Keyframe near = MakeFrame(s, cam, truth, 0.0, rng);
+  near.cam_from_world = truth;
+  const TrackResult same = Tracker(o).Track(&s.map, s.reference, 1, &near, {per_frame});
+  ASSERT_TRUE(same.ok);
+  EXPECT_EQ(same.extra_guess, 0);
+}
+
 TEST(TrackerOptions, RejectsBadRecoveryYaw) {
   TrackerOptions o;
   o.recovery_yaw_step_deg = -1;

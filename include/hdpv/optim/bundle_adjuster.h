@@ -52,7 +52,9 @@ class BundleAdjuster {
   struct Options {
     int max_iterations = 10;          // robust stage
     int refine_iterations = 10;       // stage without outliers; 0 = none
-    double max_time_s = 0.5;          // per stage
+    // Per stage; 0 = none. A time limit makes the result depend on machine
+    // load (a run must give the same trajectory on any machine), so it is off.
+    double max_time_s = 0.0;
     double chi2_threshold = 5.991;    // bearing, 2 dof 95%
     double range_chi2_threshold = 3.841;  // range, 1 dof 95%
     bool use_range_priors = true;
@@ -65,7 +67,7 @@ class BundleAdjuster {
       v.Field("max_iterations", max_iterations, "solver iterations of the robust stage");
       v.Field("refine_iterations", refine_iterations,
               "iterations after dropping outliers, without the robust loss; 0 = skip");
-      v.Field("max_time_s", max_time_s, "time limit per stage (s)");
+      v.Field("max_time_s", max_time_s, "time limit per stage (s); 0 = none (results then do not depend on load)");
       v.Field("chi2_threshold", chi2_threshold, "bearing outlier chi2 (2 dof)");
       v.Field("range_chi2_threshold", range_chi2_threshold, "range outlier chi2 (1 dof)");
       v.Field("use_range_priors", use_range_priors, "add range priors where range > 0");

@@ -30,6 +30,12 @@ struct TrackerOptions {
   // than the constant-velocity model predicted shifts a panorama sideways.
   double recovery_yaw_step_deg = 10.0;  // 0: no yaw recovery
   double recovery_yaw_max_deg = 60.0;
+  // An extra guess whose camera centre is this far from the frame's own
+  // guess is tracked as well even when the own guess succeeds, and the one
+  // with more inliers is kept: after a stop the constant-velocity guess
+  // overshoots by metres, and in a parking lot's rows of identical cars a
+  // pose that far off can still gather min_inliers wrong matches.
+  double competing_guess_min_m = 0.3;  // 0: extra guesses only on failure
   // Keyframe decision (ORB-SLAM-like).
   int max_frames_between_keyframes = 8;   // a keyframe at least this often
   double keyframe_tracked_ratio = 0.6;    // inliers < ratio * reference keyframe's established landmarks
@@ -47,6 +53,8 @@ struct TrackerOptions {
     v.Field("min_inliers", min_inliers, "fewer inliers and the frame is lost");
     v.Field("recovery_yaw_step_deg", recovery_yaw_step_deg, "yaw step of the recovery guesses (0: off)");
     v.Field("recovery_yaw_max_deg", recovery_yaw_max_deg, "largest yaw offset tried by the recovery");
+    v.Field("competing_guess_min_m", competing_guess_min_m,
+            "an extra guess this far (m) from the own guess is tracked too, the one with more inliers kept (0: off)");
     v.Field("max_frames_between_keyframes", max_frames_between_keyframes, "insert a keyframe at least this often");
     v.Field("keyframe_tracked_ratio", keyframe_tracked_ratio,
             "keyframe when inliers < ratio * landmarks of the reference keyframe");
@@ -63,6 +71,7 @@ struct TrackResult {
   bool used_wide_search = false;
   double recovery_yaw_deg = 0;  // != 0: tracked from a yawed guess
   int extra_guess = 0;          // > 0: tracked from extra_guesses[extra_guess - 1]
+  bool competing_guess_won = false;  // ... although the own guess had succeeded too
   bool need_keyframe = false;
 };
 
@@ -75,9 +84,10 @@ class Tracker {
   // On success frame->cam_from_world and frame->landmarks (inliers only) are
   // set, and the landmarks' visible/found counters are updated in *map.
   // frames_since_keyframe feeds the keyframe decision.
-  // extra_guesses are tried (wide window) when both searches from the
-  // frame's own guess fail, before the yaw recovery: another motion model's
-  // prediction, say.
+  // extra_guesses (another motion model's prediction, say) are tried when
+  // both searches from the frame's own guess fail, before the yaw recovery;
+  // and an extra guess farther than competing_guess_min_m from the own guess
+  // is tracked in any case, the result with more inliers kept.
   TrackResult Track(mapping::Map* map, KeyframeId reference, int frames_since_keyframe,
                     mapping::Keyframe* frame, const std::vector<geometry::Rigid3d>& extra_guesses = {}) const;
 
