@@ -8,46 +8,18 @@
 
 #include "hdpv/core/error.h"
 #include "hdpv/geometry/equirect_camera.h"
+#include "io_test_util.h"
 
 namespace hdpv::io {
 namespace {
 namespace fs = std::filesystem;
 
-const fs::path kCalib = fs::path(HDPV_SOURCE_DIR) / "data" / "calib";
+using testing::ExpectInputError;
+using testing::kCalib;
+using testing::TempDir;
 
 YutoCalibration LoadSet(const std::string& set) {
   return LoadYutoCalibration(kCalib / set / "lidar.lcp", kCalib / set / "camera.ccp");
-}
-
-// A temp folder removed at the end of the test.
-struct TempDir {
-  fs::path path;
-  explicit TempDir(const std::string& name) {
-    path = fs::temp_directory_path() /
-           ("hdpv_io_calib_" + name + "_" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()) +
-            "_" + std::to_string(std::random_device()()));
-    fs::create_directories(path);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path, ec);
-  }
-  fs::path Write(const std::string& rel, const std::string& text) const {
-    const fs::path p = path / rel;
-    fs::create_directories(p.parent_path());
-    std::ofstream(p) << text;
-    return p;
-  }
-};
-
-std::string ExpectInputError(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  ADD_FAILURE() << "no InputError";
-  return "";
 }
 
 // ---------------------------------------------------------------------------

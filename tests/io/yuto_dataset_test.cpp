@@ -9,27 +9,15 @@
 
 #include "hdpv/core/config.h"
 #include "hdpv/core/error.h"
+#include "io_test_util.h"
 
 namespace hdpv::io {
 namespace {
 namespace fs = std::filesystem;
 
-const fs::path kCalib = fs::path(HDPV_SOURCE_DIR) / "data" / "calib";
+using testing::ExpectInputError;
+using testing::kCalib;
 
-std::string ExpectInputError(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  ADD_FAILURE() << "no InputError";
-  return "";
-}
-#define EXPECT_CONTAINS(haystack, needle)                     \
-  do {                                                        \
-    const std::string hay_ = (haystack);                      \
-    EXPECT_NE(hay_.find(needle), std::string::npos) << hay_;  \
-  } while (0)
 
 Cloud MakeCloud(std::initializer_list<std::array<float, 4>> pts) {
   Cloud c;

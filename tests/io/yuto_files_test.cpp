@@ -12,43 +12,16 @@
 
 #include "hdpv/core/error.h"
 #include "hdpv/io/yuto_dataset.h"
+#include "io_test_util.h"
 
 namespace hdpv::io {
 namespace {
 namespace fs = std::filesystem;
 
-const fs::path kCalib = fs::path(HDPV_SOURCE_DIR) / "data" / "calib";
+using testing::ExpectInputError;
+using testing::kCalib;
+using testing::TempDir;
 
-struct TempDir {
-  fs::path path;
-  TempDir() {
-    path = fs::temp_directory_path() / ("hdpv_io_files_" + std::to_string(std::random_device()()));
-    fs::create_directories(path);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path, ec);
-  }
-  fs::path Write(const std::string& name, const std::string& bytes) const {
-    std::ofstream(path / name, std::ios::binary) << bytes;
-    return path / name;
-  }
-};
-
-std::string ExpectInputError(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  ADD_FAILURE() << "no InputError";
-  return "";
-}
-#define EXPECT_CONTAINS(haystack, needle)                     \
-  do {                                                        \
-    const std::string hay_ = (haystack);                      \
-    EXPECT_NE(hay_.find(needle), std::string::npos) << hay_;  \
-  } while (0)
 
 std::string Records(const std::vector<std::array<float, 4>>& r) {
   std::string s(r.size() * 16, '\0');
