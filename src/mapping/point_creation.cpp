@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <opencv2/core/utility.hpp>
 
 #include "hdpv/core/error.h"
 #include "hdpv/features/matcher.h"
@@ -86,38 +87,49 @@ std::vector<LandmarkId> CreateLandmarksByTriangulation(Map& map, KeyframeId kf_i
       if (!nb.landmarks[j].Valid()) free_nb.push_back(j);
       sigma_nb[j] = map.BearingSigma(nb, j);
     }
+    // Best neighbour feature per kf feature, in parallel (each i is
+    // independent); the one-to-one resolution below runs in i order, so the
+    // result is the sequential one whatever the thread count.
+    std::vector<int> best_of(kf.NumFeatures(), -1), best_dist(kf.NumFeatures(), 0);
+    cv::parallel_for_(cv::Range(0, kf.NumFeatures()), [&](const cv::Range& range) {
+      for (int i = range.start; i < range.end; ++i) {
+        if (kf.landmarks[i].Valid()) continue;
+        if (kf.ranges[i] > 0 && !options.triangulate_features_with_range) continue;
+        const double s1 = map.BearingSigma(kf, i);
+        const Eigen::Vector3d n = nb_from_kf.translation.cross(nb_from_kf.rotation * kf.bearings[i]);
+        const double nn = n.norm();
+        if (!(nn > 0)) continue;  // along the baseline: no epipolar plane
+        const Eigen::Vector3d unit_n = n / nn;
+        const std::uint8_t* d1 = kf.descriptors.ptr<std::uint8_t>(i);
+        int best = std::numeric_limits<int>::max(), second = best, best_j = -1;
+        for (int j : free_nb) {
+          const double s2 = sigma_nb[j];
+          if (std::abs(unit_n.dot(nb.bearings[j])) > options.max_epipolar_sigmas * std::sqrt(s1 * s1 + s2 * s2)) {
+            continue;
+          }
+          const int d = features::HammingDistance(d1, nb.descriptors.ptr<std::uint8_t>(j));
+          if (d < best) {
+            second = best;
+            best = d;
+            best_j = j;
+          } else if (d < second) {
+            second = d;
+          }
+        }
+        if (best_j < 0 || best > options.max_hamming) continue;
+        if (second != std::numeric_limits<int>::max() && best > options.ratio * second) continue;
+        best_of[i] = best_j;
+        best_dist[i] = best;
+      }
+    });
     std::vector<int> match_of_nb(nb.NumFeatures(), -1);
     std::vector<int> dist_of_nb(nb.NumFeatures(), std::numeric_limits<int>::max());
     for (int i = 0; i < kf.NumFeatures(); ++i) {
-      if (kf.landmarks[i].Valid()) continue;
-      if (kf.ranges[i] > 0 && !options.triangulate_features_with_range) continue;
-      const double s1 = map.BearingSigma(kf, i);
-      const Eigen::Vector3d n = nb_from_kf.translation.cross(nb_from_kf.rotation * kf.bearings[i]);
-      const double nn = n.norm();
-      if (!(nn > 0)) continue;  // along the baseline: no epipolar plane
-      const Eigen::Vector3d unit_n = n / nn;
-      const std::uint8_t* d1 = kf.descriptors.ptr<std::uint8_t>(i);
-      int best = std::numeric_limits<int>::max(), second = best, best_j = -1;
-      for (int j : free_nb) {
-        const double s2 = sigma_nb[j];
-        if (std::abs(unit_n.dot(nb.bearings[j])) > options.max_epipolar_sigmas * std::sqrt(s1 * s1 + s2 * s2)) {
-          continue;
-        }
-        const int d = features::HammingDistance(d1, nb.descriptors.ptr<std::uint8_t>(j));
-        if (d < best) {
-          second = best;
-          best = d;
-          best_j = j;
-        } else if (d < second) {
-          second = d;
-        }
-      }
-      if (best_j < 0 || best > options.max_hamming) continue;
-      if (second != std::numeric_limits<int>::max() && best > options.ratio * second) continue;
+      const int j = best_of[i];
       // Keep the closest kf feature per neighbour feature (one-to-one).
-      if (best < dist_of_nb[best_j]) {
-        dist_of_nb[best_j] = best;
-        match_of_nb[best_j] = i;
+      if (j >= 0 && best_dist[i] < dist_of_nb[j]) {
+        dist_of_nb[j] = best_dist[i];
+        match_of_nb[j] = i;
       }
     }
 
