@@ -10,6 +10,8 @@ void TownOptions::Check() const {
   CheckOption(style == "urban" || style == "residential" || style == "parking", "style",
               "must be urban, residential or parking");
   CheckOption(block_x_m >= 25 && block_y_m >= 25, "block_x_m", "blocks must be >= 25 m");
+  CheckOption(cloud_height_m >= 100 && cloud_height_m <= 20000, "cloud_height_m", "must be in [100, 20000]");
+  CheckOption(wind_mps >= 0 && wind_mps <= 100, "wind_mps", "must be in [0, 100]");
   CheckOption(node_jitter_m >= 0 && node_jitter_m < 0.2 * std::min(block_x_m, block_y_m),
               "node_jitter_m", "must be in [0, block/5)");
   CheckOption(curve_probability >= 0 && curve_probability <= 1, "curve_probability", "must be in [0, 1]");

@@ -62,7 +62,9 @@ ShadeResult ShadeSurface(const ShadeContext& c, const Surface& s, const Eigen::V
 // LiDAR return strength in [0, 1] before the incidence term (cheap: no textures).
 float LidarReflectivity(const ShadeContext& c, const Surface& s, const Eigen::Vector3f& p);
 
-// Sky radiance (linear) in world direction d (unit).
-Eigen::Vector3f SkyColor(const TextureSet& t, const Eigen::Vector3f& d, const Eigen::Vector3f& sun_dir);
+// Sky radiance (linear) in world direction d (unit) seen from o; the cloud
+// layer lies cloud_height above the road, shifted by drift (m) along it.
+Eigen::Vector3f SkyColor(const TextureSet& t, const Eigen::Vector3f& d, const Eigen::Vector3f& sun_dir,
+                         const Eigen::Vector3f& o, const Eigen::Vector2f& drift, float cloud_height);
 
 }  // namespace hdpv::sim::detail

@@ -30,6 +30,7 @@ struct Renderer::Impl {
   detail::TextureSet textures;
   detail::ShadeContext ctx;
   Vector3f sun_dir;
+  Eigen::Vector2f wind = Eigen::Vector2f::Zero();  // cloud drift velocity (m/s)
   Vector3f sun_color{3.0f, 2.85f, 2.6f};
   Vector3f sky_ambient{0.55f, 0.62f, 0.75f};
 
@@ -89,11 +90,13 @@ struct Renderer::Impl {
   }
 
   // Linear radiance seen along d from o; depth = hit distance (0: sky).
-  Vector3f Trace(const Vector3f& o, const Vector3f& d, float pixel_angle, float* depth) const {
+  Vector3f Trace(const Vector3f& o, const Vector3f& d, float pixel_angle, double time_s, float* depth) const {
     const Hit h = Cast(o, d, std::numeric_limits<float>::infinity(), true);
+    const Eigen::Vector2f drift = wind * static_cast<float>(time_s);
+    const float cloud_height = static_cast<float>(options.town.cloud_height_m);
     if (!h.hit) {
       *depth = 0;
-      return detail::SkyColor(textures, d, sun_dir);
+      return detail::SkyColor(textures, d, sun_dir, o, drift, cloud_height);
     }
     *depth = h.t;
     const Vector3f p = o + h.t * d;
@@ -114,7 +117,7 @@ struct Renderer::Impl {
       const Vector3f refl = d - 2 * d.dot(h.n) * h.n;
       const float fres = sr.specular * (0.3f + 0.7f * std::pow(1 - std::fabs(d.dot(h.n)), 3.0f));
       c = c * (1 - fres) + detail::SkyColor(textures, refl.z() < 0 ? Vector3f(refl.x(), refl.y(), -refl.z()) : refl,
-                                            sun_dir) * fres * 0.8f;
+                                            sun_dir, p, drift, cloud_height) * fres * 0.8f;
     }
     return c;
   }
@@ -194,6 +197,8 @@ Renderer::Renderer(const Town& town, const SimOptions& options) : impl_(new Impl
   const double sun_el = rng.Uniform(30, 60) * M_PI / 180, sun_az = rng.Uniform(0, 2 * M_PI);
   m.sun_dir = Vector3f(float(std::cos(sun_el) * std::cos(sun_az)), float(std::cos(sun_el) * std::sin(sun_az)),
                        float(std::sin(sun_el)));
+  const double wind_az = 2 * M_PI * HashUniform(options.seed, 0x817d);
+  m.wind = Eigen::Vector2f(float(options.town.wind_mps * std::cos(wind_az)), float(options.town.wind_mps * std::sin(wind_az)));
   m.device = rtcNewDevice(nullptr);
   HDPV_CHECK(m.device != nullptr, "rtcNewDevice failed: " << rtcGetDeviceError(nullptr));
   m.scene = rtcNewScene(m.device);
@@ -261,7 +266,7 @@ void Renderer::RenderPanorama(const geometry::Rigid3d& world_from_cam, const Fra
         const Eigen::Vector3d b(row_sc[y].x() * col_cs[x].x(), row_sc[y].x() * col_cs[x].y(), row_sc[y].y());
         const Vector3f d = (rot * b.cast<float>()).normalized();
         float t;
-        const Vector3f c = impl_->Trace(o, d, pixel_angle, &t);
+        const Vector3f c = impl_->Trace(o, d, pixel_angle, look.time_s, &t);
         lin[x] = cv::Vec3f(c.x(), c.y(), c.z());
         dp[x] = t;
       }
@@ -288,7 +293,7 @@ void Renderer::RenderPinhole(const geometry::Rigid3d& world_from_cam, double fx,
         const float norm = ray_cam.norm();
         const Vector3f d = rot * (ray_cam / norm);
         float t;
-        const Vector3f c = impl_->Trace(o, d, pixel_angle, &t);
+        const Vector3f c = impl_->Trace(o, d, pixel_angle, look.time_s, &t);
         lin[x] = cv::Vec3f(c.x(), c.y(), c.z());
         dp[x] = t / norm;  // z-depth
       }

@@ -311,7 +311,8 @@ float LidarReflectivity(const ShadeContext& c, const Surface& s, const Vector3f&
   return 0.3f;
 }
 
-Vector3f SkyColor(const TextureSet& t, const Vector3f& d, const Vector3f& sun) {
+Vector3f SkyColor(const TextureSet& t, const Vector3f& d, const Vector3f& sun, const Vector3f& o,
+                  const Eigen::Vector2f& drift, float cloud_height) {
   const float el = std::max(0.0f, d.z());
   const Vector3f horizon(0.62f, 0.7f, 0.82f), zenith(0.12f, 0.28f, 0.68f);
   const float k = std::pow(el, 0.5f);
@@ -319,9 +320,10 @@ Vector3f SkyColor(const TextureSet& t, const Vector3f& d, const Vector3f& sun) {
   const float cs = std::max(0.0f, d.dot(sun));
   c += Vector3f(1.0f, 0.9f, 0.7f) * (0.25f * std::pow(cs, 8.0f) + 6.0f * std::pow(cs, 900.0f));
   if (d.z() > 0.02f) {
-    // Clouds on a plane 1 km up; thinner towards the horizon.
-    const float s = 1000.0f / d.z();
-    const float cu = d.x() * s / 3000.0f, cv = d.y() * s / 3000.0f;
+    // Clouds on a plane cloud_height up, where the ray meets it; thinner
+    // towards the horizon.
+    const float s = std::max(1.0f, cloud_height - o.z()) / d.z();
+    const float cu = (o.x() + d.x() * s - drift.x()) / 3000.0f, cv = (o.y() + d.y() * s - drift.y()) / 3000.0f;
     const float dens = Smooth(0.45f, 0.75f, Gray(t.clouds.Sample(cu, cv, 1.0f + s / 800.0f)));
     const float fade = Smooth(0.02f, 0.2f, d.z());
     const Vector3f cloud = Vector3f(0.85f, 0.86f, 0.9f) * (0.75f + 0.25f * Gray(t.noise.Sample(cu * 7, cv * 7, 1)));

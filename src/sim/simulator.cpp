@@ -54,6 +54,7 @@ void WritePng(const fs::path& path, const cv::Mat& img) {
 FrameLook Look(const SimOptions& o, std::uint64_t k, double t) {
   FrameLook look;
   look.frame_seed = Hash(o.seed, 0xf4a3e, k);
+  look.time_s = t;
   const double e = o.camera.exposure_variation;
   const double p1 = 2 * M_PI * HashUniform(o.seed, 0xe1), p2 = 2 * M_PI * HashUniform(o.seed, 0xe2);
   look.gain = std::exp(std::log1p(e) * (0.7 * std::sin(2 * M_PI * t / 53.0 + p1) + 0.3 * std::sin(2 * M_PI * t / 11.0 + p2)));

@@ -28,11 +28,19 @@ struct TownOptions {
   double pole_spacing_m = 27;           // mean spacing of lamp poles (0: none)
   double parked_car_probability = 0.3;  // per 7 m parking slot
   double dress_radius_m = 110;          // only streets this close to the route get objects
+  // The cloud layer: a textured plane this high above the road, seen with
+  // parallax from the camera's position and drifting with the wind (seeded
+  // direction). Clouds at infinity would be a rotation reference no real sky
+  // gives; static ones a landmark no real sky gives.
+  double cloud_height_m = 1000;
+  double wind_mps = 8;                  // cloud drift speed (0: static)
   std::string texture_dir;              // empty: <repo>/data/textures
 
   template <class V>
   void VisitFields(V& v) {
     v.Field("style", style, "urban | residential | parking");
+    v.Field("cloud_height_m", cloud_height_m, "height of the cloud layer above the road (m)");
+    v.Field("wind_mps", wind_mps, "drift speed of the clouds (m/s, seeded direction; 0 = static)");
     v.Field("block_x_m", block_x_m, "mean street spacing east-west (m)");
     v.Field("block_y_m", block_y_m, "mean street spacing north-south (m)");
     v.Field("node_jitter_m", node_jitter_m, "random shift of each intersection (m)");

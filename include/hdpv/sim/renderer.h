@@ -19,6 +19,7 @@ namespace hdpv::sim {
 struct FrameLook {
   std::uint64_t frame_seed = 0;  // noise stream of this frame
   double gain = 1.0;             // exposure x gain
+  double time_s = 0.0;           // the frame's time (the clouds drift)
 };
 
 struct LidarPoint {
