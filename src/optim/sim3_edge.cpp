@@ -40,12 +40,9 @@ Matrix7d Sim3LeftJacobianInverse(const Vector7d& xi) {
 
 Sim3RelativeEdgeAnalyticCost::Sim3RelativeEdgeAnalyticCost(const geometry::Sim3d& i_from_j,
                                                            const Matrix7d& information)
-    : j_from_i_meas_(ToSim3T(i_from_j).Inverse()) {
-  const Eigen::LLT<Matrix7d> llt(information);
-  HDPV_CHECK(llt.info() == Eigen::Success, "edge information is not positive definite");
-  sqrt_information_ = llt.matrixU();
-  ad_j_from_i_meas_ = Sim3Adjoint(j_from_i_meas_);
-}
+    : j_from_i_meas_(ToSim3T(i_from_j).Inverse()),
+      ad_j_from_i_meas_(Sim3Adjoint(j_from_i_meas_)),
+      sqrt_information_(EdgeSqrtInformation(information)) {}
 
 bool Sim3RelativeEdgeAnalyticCost::Evaluate(double const* const* parameters, double* residuals,
                                             double** jacobians) const {

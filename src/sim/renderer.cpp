@@ -31,6 +31,7 @@ struct Renderer::Impl {
   detail::ShadeContext ctx;
   Vector3f sun_dir;
   Eigen::Vector2f wind = Eigen::Vector2f::Zero();  // cloud drift velocity (m/s)
+  float cloud_height = 1000.0f;                    // m above the road
   Vector3f sun_color{3.0f, 2.85f, 2.6f};
   Vector3f sky_ambient{0.55f, 0.62f, 0.75f};
 
@@ -89,11 +90,14 @@ struct Renderer::Impl {
     return r.tfar < 0;
   }
 
-  // Linear radiance seen along d from o; depth = hit distance (0: sky).
-  Vector3f Trace(const Vector3f& o, const Vector3f& d, float pixel_angle, double time_s, float* depth) const {
+  // How far the clouds have drifted at time t (m).
+  Eigen::Vector2f CloudDrift(double t) const { return wind * static_cast<float>(t); }
+
+  // Linear radiance seen along d from o; depth = hit distance (0: sky);
+  // drift: CloudDrift of the frame's time.
+  Vector3f Trace(const Vector3f& o, const Vector3f& d, float pixel_angle, const Eigen::Vector2f& drift,
+                 float* depth) const {
     const Hit h = Cast(o, d, std::numeric_limits<float>::infinity(), true);
-    const Eigen::Vector2f drift = wind * static_cast<float>(time_s);
-    const float cloud_height = static_cast<float>(options.town.cloud_height_m);
     if (!h.hit) {
       *depth = 0;
       return detail::SkyColor(textures, d, sun_dir, o, drift, cloud_height);
@@ -199,6 +203,7 @@ Renderer::Renderer(const Town& town, const SimOptions& options) : impl_(new Impl
                        float(std::sin(sun_el)));
   const double wind_az = 2 * M_PI * HashUniform(options.seed, 0x817d);
   m.wind = Eigen::Vector2f(float(options.town.wind_mps * std::cos(wind_az)), float(options.town.wind_mps * std::sin(wind_az)));
+  m.cloud_height = static_cast<float>(options.town.cloud_height_m);
   m.device = rtcNewDevice(nullptr);
   HDPV_CHECK(m.device != nullptr, "rtcNewDevice failed: " << rtcGetDeviceError(nullptr));
   m.scene = rtcNewScene(m.device);
@@ -238,6 +243,7 @@ void Renderer::RenderPanorama(const geometry::Rigid3d& world_from_cam, const Fra
   const geometry::EquirectCamera cam(w, h);
   const Eigen::Matrix3f rot = world_from_cam.rotation.toRotationMatrix().cast<float>();
   const Vector3f o = world_from_cam.translation.cast<float>();
+  const Eigen::Vector2f drift = impl_->CloudDrift(look.time_s);
   // Reused between calls: fresh 6 MB buffers every frame cost page faults.
   // (Plain references: inside the TBB lambda a thread_local name would mean
   // the worker's own, empty, instance.)
@@ -266,7 +272,7 @@ void Renderer::RenderPanorama(const geometry::Rigid3d& world_from_cam, const Fra
         const Eigen::Vector3d b(row_sc[y].x() * col_cs[x].x(), row_sc[y].x() * col_cs[x].y(), row_sc[y].y());
         const Vector3f d = (rot * b.cast<float>()).normalized();
         float t;
-        const Vector3f c = impl_->Trace(o, d, pixel_angle, look.time_s, &t);
+        const Vector3f c = impl_->Trace(o, d, pixel_angle, drift, &t);
         lin[x] = cv::Vec3f(c.x(), c.y(), c.z());
         dp[x] = t;
       }
@@ -280,6 +286,7 @@ void Renderer::RenderPinhole(const geometry::Rigid3d& world_from_cam, double fx,
                              int w, int h, const FrameLook& look, cv::Mat* bgr, cv::Mat* depth) const {
   const Eigen::Matrix3f rot = world_from_cam.rotation.toRotationMatrix().cast<float>();
   const Vector3f o = world_from_cam.translation.cast<float>();
+  const Eigen::Vector2f drift = impl_->CloudDrift(look.time_s);
   cv::Mat linear(h, w, CV_32FC3);
   cv::Mat dep(h, w, CV_32F);
   const float pixel_angle = static_cast<float>(1.0 / fx);
@@ -293,7 +300,7 @@ void Renderer::RenderPinhole(const geometry::Rigid3d& world_from_cam, double fx,
         const float norm = ray_cam.norm();
         const Vector3f d = rot * (ray_cam / norm);
         float t;
-        const Vector3f c = impl_->Trace(o, d, pixel_angle, look.time_s, &t);
+        const Vector3f c = impl_->Trace(o, d, pixel_angle, drift, &t);
         lin[x] = cv::Vec3f(c.x(), c.y(), c.z());
         dp[x] = t / norm;  // z-depth
       }

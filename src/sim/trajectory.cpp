@@ -26,6 +26,123 @@ void Resample(const std::vector<Eigen::Vector2d>& in, const std::vector<double>&
   }
 }
 
+// The lane: the centre line offset to the right, with the swallowtail that
+// an inner offset makes at a sharp corner cut off (the offset line
+// overshoots the corner by offset * tan(turn / 2) and comes back). Offsetting
+// before rounding (RoundCorners) gives left and right turns the same radius.
+void OffsetLane(const std::vector<Eigen::Vector2d>& c, const std::vector<double>& cp, double offset_m, double ds,
+                std::vector<Eigen::Vector2d>* lane, std::vector<double>* lane_p) {
+  const int n = static_cast<int>(c.size());
+  std::vector<Eigen::Vector2d> raw(n);
+  for (int i = 0; i < n; ++i) {
+    const Eigen::Vector2d d = (c[std::min(n - 1, i + 1)] - c[std::max(0, i - 1)]).normalized();
+    raw[i] = c[i] + offset_m * Eigen::Vector2d(d.y(), -d.x());
+  }
+  const int window = static_cast<int>(4 * offset_m / ds) + 4;
+  for (int i = 0; i < n;) {
+    lane->push_back(raw[i]);
+    lane_p->push_back(cp[i]);
+    // The last later segment (within the window) that crosses segment
+    // (i, i + 1): skip to the crossing.
+    int cut = -1;
+    Eigen::Vector2d at;
+    double at_p = 0;
+    for (int j = std::min(n - 2, i + window); j > i + 1; --j) {
+      const Eigen::Vector2d a = raw[i], b = raw[i + 1], q = raw[j], r = raw[j + 1];
+      const Eigen::Vector2d u = b - a, v = r - q, w = q - a;
+      const double den = u.x() * v.y() - u.y() * v.x();
+      if (std::abs(den) < 1e-12) continue;
+      const double tu = (w.x() * v.y() - w.y() * v.x()) / den, tv = (w.x() * u.y() - w.y() * u.x()) / den;
+      if (tu >= 0 && tu <= 1 && tv >= 0 && tv <= 1) {
+        cut = j;
+        at = a + tu * u;
+        at_p = cp[j] + tv * (cp[j + 1] - cp[j]);
+        break;
+      }
+    }
+    if (cut < 0) {
+      ++i;
+      continue;
+    }
+    lane->push_back(at);
+    lane_p->push_back(at_p);
+    i = cut + 1;
+  }
+}
+
+// Resampled at ds and rounded: Gaussian, sigma 4.5 m, ends held by point reflection.
+void RoundCorners(const std::vector<Eigen::Vector2d>& lane, const std::vector<double>& lane_p, double ds,
+                  std::vector<Eigen::Vector2d>* rounded, std::vector<double>* rounded_p) {
+  std::vector<Eigen::Vector2d> even;
+  std::vector<double> even_p;
+  Resample(lane, lane_p, ds, &even, &even_p);
+  const int n = static_cast<int>(even.size());
+  constexpr double kSigma = 4.5;
+  const int half = static_cast<int>(3 * kSigma / ds);
+  std::vector<double> w(2 * half + 1);
+  for (int k = -half; k <= half; ++k) w[k + half] = std::exp(-0.5 * std::pow(k * ds / kSigma, 2));
+  rounded->resize(n);
+  for (int i = 0; i < n; ++i) {
+    Eigen::Vector2d acc = Eigen::Vector2d::Zero();
+    double wsum = 0;
+    for (int k = -half; k <= half; ++k) {
+      // Point reflection at the ends keeps the end tangents.
+      const int j = i + k;
+      Eigen::Vector2d q;
+      if (j < 0) q = 2 * even[0] - even[std::min(n - 1, -j)];
+      else if (j >= n) q = 2 * even[n - 1] - even[std::max(0, 2 * (n - 1) - j)];
+      else q = even[j];
+      acc += w[k + half] * q;
+      wsum += w[k + half];
+    }
+    (*rounded)[i] = acc / wsum;
+  }
+  *rounded_p = even_p;
+}
+
+// Driving the lane: a pure-pursuit follower whose curvature is clamped to a
+// car's (|k| <= 1 / 5.5 m) and whose steering changes at a bounded rate,
+// integrated at ds. The rounding alone leaves turns of more than ~110
+// degrees (obtuse corners onto bent streets) tighter than a car can take;
+// the follower makes the driven line curvature-bounded by construction and
+// converges back onto the lane after such a turn.
+void DriveLane(const std::vector<Eigen::Vector2d>& lane, const std::vector<double>& lane_p, double ds,
+               std::vector<Eigen::Vector2d>* path, std::vector<double>* orig) {
+  constexpr double kLookahead = 4.0;   // m along the lane
+  constexpr double kMinRadius = 5.5;   // m, a car's turning circle
+  constexpr double kSteerRate = 0.08;  // max |dk/ds| (1/m^2): 0 -> full lock in ~2.3 m
+  constexpr double kWindow = 30.0;     // m of lane searched ahead for progress
+  const int n = static_cast<int>(lane.size());
+  const int ahead = static_cast<int>(kLookahead / ds), window = static_cast<int>(kWindow / ds);
+  Eigen::Vector2d x = lane[0];
+  const Eigen::Vector2d d0 = lane[std::min(n - 1, ahead)] - lane[0];
+  double psi = std::atan2(d0.y(), d0.x()), kappa = 0;
+  int j = 0;
+  const int max_steps = 4 * n + 100;
+  for (int step = 0; step < max_steps; ++step) {
+    path->push_back(x);
+    orig->push_back(lane_p[j]);
+    // Progress: the nearest lane point a little ahead of the last one
+    // (a window, so a later pass along the same street is not picked).
+    int best = j;
+    double best_d = (lane[j] - x).squaredNorm();
+    for (int k = j + 1; k < std::min(n, j + window); ++k) {
+      const double dk = (lane[k] - x).squaredNorm();
+      if (dk < best_d) best_d = dk, best = k;
+    }
+    j = best;
+    if (j >= n - 1) break;
+    const Eigen::Vector2d to = lane[std::min(n - 1, j + ahead)] - x;
+    const double dist = std::max(to.norm(), 1e-6);
+    const double alpha = std::atan2(to.y(), to.x()) - psi;
+    const double want = std::clamp(2 * std::sin(alpha) / dist, -1 / kMinRadius, 1 / kMinRadius);
+    kappa += std::clamp(want - kappa, -kSteerRate * ds, kSteerRate * ds);
+    psi += kappa * ds;
+    x += ds * Eigen::Vector2d(std::cos(psi), std::sin(psi));
+  }
+  HDPV_CHECK(j >= n - 1, "driving line did not reach the route's end");
+}
+
 }  // namespace
 
 VehicleTrajectory::VehicleTrajectory(const std::vector<Eigen::Vector2d>& centre,
@@ -39,124 +156,14 @@ VehicleTrajectory::VehicleTrajectory(const std::vector<Eigen::Vector2d>& centre,
   std::vector<Eigen::Vector2d> c;
   std::vector<double> cp;
   Resample(centre, p0, ds_, &c, &cp);
-  // 2. The lane: the centre line offset to the right, with the swallowtail
-  // that an inner offset makes at a sharp corner cut off (the offset line
-  // overshoots the corner by offset * tan(turn / 2) and comes back), then
-  // rounded (Gaussian, sigma 4.5 m, ends held). Offsetting before rounding
-  // gives left and right turns the same radius.
-  std::vector<Eigen::Vector2d> lane;
-  std::vector<double> lane_p;
-  {
-    const int n = static_cast<int>(c.size());
-    std::vector<Eigen::Vector2d> raw(n);
-    for (int i = 0; i < n; ++i) {
-      const Eigen::Vector2d d = (c[std::min(n - 1, i + 1)] - c[std::max(0, i - 1)]).normalized();
-      raw[i] = c[i] + o.lane_offset_m * Eigen::Vector2d(d.y(), -d.x());
-    }
-    const int window = static_cast<int>(4 * o.lane_offset_m / ds_) + 4;
-    for (int i = 0; i < n;) {
-      lane.push_back(raw[i]);
-      lane_p.push_back(cp[i]);
-      // The last later segment (within the window) that crosses segment
-      // (i, i + 1): skip to the crossing.
-      int cut = -1;
-      Eigen::Vector2d at;
-      double at_p = 0;
-      for (int j = std::min(n - 2, i + window); j > i + 1 && i + 1 < n; --j) {
-        const Eigen::Vector2d a = raw[i], b = raw[i + 1], q = raw[j], r = raw[j + 1];
-        const Eigen::Vector2d u = b - a, v = r - q, w = q - a;
-        const double den = u.x() * v.y() - u.y() * v.x();
-        if (std::abs(den) < 1e-12) continue;
-        const double tu = (w.x() * v.y() - w.y() * v.x()) / den, tv = (w.x() * u.y() - w.y() * u.x()) / den;
-        if (tu >= 0 && tu <= 1 && tv >= 0 && tv <= 1) {
-          cut = j;
-          at = a + tu * u;
-          at_p = cp[j] + tv * (cp[j + 1] - cp[j]);
-          break;
-        }
-      }
-      if (cut < 0) {
-        ++i;
-        continue;
-      }
-      lane.push_back(at);
-      lane_p.push_back(at_p);
-      i = cut + 1;
-    }
-  }
-  std::vector<Eigen::Vector2d> rounded;
-  std::vector<double> rounded_p;
-  {
-    std::vector<Eigen::Vector2d> even;
-    std::vector<double> even_p;
-    Resample(lane, lane_p, ds_, &even, &even_p);
-    const int n = static_cast<int>(even.size());
-    constexpr double kSigma = 4.5;
-    const int half = static_cast<int>(3 * kSigma / ds_);
-    std::vector<double> w(2 * half + 1);
-    for (int k = -half; k <= half; ++k) w[k + half] = std::exp(-0.5 * std::pow(k * ds_ / kSigma, 2));
-    rounded.resize(n);
-    for (int i = 0; i < n; ++i) {
-      Eigen::Vector2d acc = Eigen::Vector2d::Zero();
-      double wsum = 0;
-      for (int k = -half; k <= half; ++k) {
-        // Point reflection at the ends keeps the end tangents.
-        const int j = i + k;
-        Eigen::Vector2d q;
-        if (j < 0) q = 2 * even[0] - even[std::min(n - 1, -j)];
-        else if (j >= n) q = 2 * even[n - 1] - even[std::max(0, 2 * (n - 1) - j)];
-        else q = even[j];
-        acc += w[k + half] * q;
-        wsum += w[k + half];
-      }
-      rounded[i] = acc / wsum;
-    }
-    rounded_p = even_p;
-  }
-  // 3. Drive it: a pure-pursuit follower whose curvature is clamped to a
-  // car's (|k| <= 1 / 5.5 m) and whose steering changes at a bounded rate,
-  // integrated at ds. The rounding alone leaves turns of more than ~110
-  // degrees (obtuse corners onto bent streets) tighter than a car can take;
-  // the follower makes the driven line curvature-bounded by construction and
-  // converges back onto the lane after such a turn.
-  std::vector<Eigen::Vector2d> path;
-  std::vector<double> orig;
-  {
-    constexpr double kLookahead = 4.0;       // m along the lane
-    constexpr double kMinRadius = 5.5;       // m, a car's turning circle
-    constexpr double kSteerRate = 0.08;      // max |dk/ds| (1/m^2): 0 -> full lock in ~2.3 m
-    constexpr double kWindow = 30.0;         // m of lane searched ahead for progress
-    const std::vector<Eigen::Vector2d>& lane_line = rounded;
-    const int n = static_cast<int>(lane_line.size());
-    const int ahead = static_cast<int>(kLookahead / ds_), window = static_cast<int>(kWindow / ds_);
-    Eigen::Vector2d x = lane_line[0];
-    const Eigen::Vector2d d0 = lane_line[std::min(n - 1, ahead)] - lane_line[0];
-    double psi = std::atan2(d0.y(), d0.x()), kappa = 0;
-    int j = 0;
-    const int max_steps = 4 * n + 100;
-    for (int step = 0; step < max_steps; ++step) {
-      path.push_back(x);
-      orig.push_back(rounded_p[j]);
-      // Progress: the nearest lane point a little ahead of the last one
-      // (a window, so a later pass along the same street is not picked).
-      int best = j;
-      double best_d = (lane_line[j] - x).squaredNorm();
-      for (int k = j + 1; k < std::min(n, j + window); ++k) {
-        const double dk = (lane_line[k] - x).squaredNorm();
-        if (dk < best_d) best_d = dk, best = k;
-      }
-      j = best;
-      if (j >= n - 1) break;
-      const Eigen::Vector2d to = lane_line[std::min(n - 1, j + ahead)] - x;
-      const double dist = std::max(to.norm(), 1e-6);
-      const double alpha = std::atan2(to.y(), to.x()) - psi;
-      const double want = std::clamp(2 * std::sin(alpha) / dist, -1 / kMinRadius, 1 / kMinRadius);
-      kappa += std::clamp(want - kappa, -kSteerRate * ds_, kSteerRate * ds_);
-      psi += kappa * ds_;
-      x += ds_ * Eigen::Vector2d(std::cos(psi), std::sin(psi));
-    }
-    HDPV_CHECK(j >= n - 1, "driving line did not reach the route's end");
-  }
+  // 2. The lane (offset, swallowtails cut, corners rounded), then driven by
+  // a curvature-bounded follower.
+  std::vector<Eigen::Vector2d> lane, rounded, path;
+  std::vector<double> lane_p, rounded_p, orig;
+  OffsetLane(c, cp, o.lane_offset_m, ds_, &lane, &lane_p);
+  RoundCorners(lane, lane_p, ds_, &rounded, &rounded_p);
+  DriveLane(rounded, rounded_p, ds_, &path, &orig);
+  // 3. Heading and curvature along the driven line.
   const int m = static_cast<int>(path.size());
   s_.resize(m);
   x_.resize(m);

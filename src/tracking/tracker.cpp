@@ -46,21 +46,24 @@ TrackResult Tracker::Track(mapping::Map* map, KeyframeId reference, int frames_s
   TrackResult result;
   const mapping::LocalWindow window = map->GetLocalWindow(reference, options_.local_map_keyframes);
   const geometry::Rigid3d guess = frame->cam_from_world;
-  std::fill(frame->landmarks.begin(), frame->landmarks.end(), LandmarkId());
 
-  int matches = 0;
-  int inliers = SearchAndOptimize(*map, window.landmarks, guess, options_.search_radius_px, frame, &matches);
-  // Every retry starts afresh from its guess in the wide window.
-  auto wide_from = [&](const geometry::Rigid3d& g) {
+  int matches = 0, inliers = 0;
+  // Every attempt starts afresh from its guess. wide_from searches the wide
+  // window (the retries); track_from the normal one, then the wide one if
+  // that fails (returns whether it had to).
+  auto search_from = [&](const geometry::Rigid3d& g, double radius_px) {
     std::fill(frame->landmarks.begin(), frame->landmarks.end(), LandmarkId());
     frame->cam_from_world = g;
-    inliers = SearchAndOptimize(*map, window.landmarks, g, options_.search_radius_wide_px, frame, &matches);
+    inliers = SearchAndOptimize(*map, window.landmarks, g, radius_px, frame, &matches);
     return inliers >= options_.min_inliers;
   };
-  if (inliers < options_.min_inliers) {
-    result.used_wide_search = true;
-    wide_from(guess);
-  }
+  auto wide_from = [&](const geometry::Rigid3d& g) { return search_from(g, options_.search_radius_wide_px); };
+  auto track_from = [&](const geometry::Rigid3d& g) {
+    if (search_from(g, options_.search_radius_px)) return false;
+    wide_from(g);
+    return true;
+  };
+  result.used_wide_search = track_from(guess);
   for (size_t k = 0; k < extra_guesses.size(); ++k) {
     const geometry::Rigid3d& g = extra_guesses[k];
     if (inliers < options_.min_inliers) {
@@ -73,10 +76,7 @@ TrackResult Tracker::Track(mapping::Map* map, KeyframeId reference, int frames_s
     const geometry::Rigid3d kept_pose = frame->cam_from_world;
     const std::vector<LandmarkId> kept_landmarks = frame->landmarks;
     const int kept_inliers = inliers, kept_matches = matches;
-    std::fill(frame->landmarks.begin(), frame->landmarks.end(), LandmarkId());
-    frame->cam_from_world = g;
-    inliers = SearchAndOptimize(*map, window.landmarks, g, options_.search_radius_px, frame, &matches);
-    if (inliers < options_.min_inliers) wide_from(g);
+    track_from(g);
     if (inliers > kept_inliers) {
       result.extra_guess = static_cast<int>(k) + 1;
       result.competing_guess_won = true;

@@ -9,10 +9,13 @@
 //   r = L^T Log(E),  with information Lambda = L L^T (Cholesky).
 // If the true relative pose is Z_ij Exp(eps) (noise on the right, in frame j)
 // then E = Exp(eps) at the truth, so Lambda is the inverse covariance of eps and
-// r^T r = Log(E)^T Lambda Log(E) is the Mahalanobis error. Jacobians come from
-// autodiff through Sim3T::Log (sim3_lie.h), which is exact, including the
-// W^-1 factor that a first-order "rotation vector, translation, log scale"
-// residual would drop.
+// r^T r = Log(E)^T Lambda Log(E) is the Mahalanobis error.
+//
+// Two implementations of this residual: Sim3RelativeEdgeCost differentiates
+// Sim3T::Log (sim3_lie.h) with autodiff, exactly, including the W^-1 factor
+// that a first-order "rotation vector, translation, log scale" residual would
+// drop; it is the reference the tests check the analytic
+// Sim3RelativeEdgeAnalyticCost against, which the pose graph uses.
 #include <ceres/autodiff_cost_function.h>
 #include <ceres/sized_cost_function.h>
 
@@ -27,14 +30,17 @@ namespace hdpv::optim {
 
 using Matrix7d = Eigen::Matrix<double, 7, 7>;
 
+// L^T of information = L L^T; throws unless it is positive definite.
+inline Matrix7d EdgeSqrtInformation(const Matrix7d& information) {
+  const Eigen::LLT<Matrix7d> llt(information);
+  HDPV_CHECK(llt.info() == Eigen::Success, "edge information is not positive definite");
+  return llt.matrixU();
+}
+
 class Sim3RelativeEdgeCost {
  public:
   Sim3RelativeEdgeCost(const geometry::Sim3d& i_from_j, const Matrix7d& information)
-      : j_from_i_meas_(ToSim3T(i_from_j).Inverse()) {
-    const Eigen::LLT<Matrix7d> llt(information);
-    HDPV_CHECK(llt.info() == Eigen::Success, "edge information is not positive definite");
-    sqrt_information_ = llt.matrixU();
-  }
+      : j_from_i_meas_(ToSim3T(i_from_j).Inverse()), sqrt_information_(EdgeSqrtInformation(information)) {}
 
   template <class T>
   bool operator()(const T* i_from_world, const T* j_from_world, T* residual) const {

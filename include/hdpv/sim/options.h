@@ -39,8 +39,6 @@ struct TownOptions {
   template <class V>
   void VisitFields(V& v) {
     v.Field("style", style, "urban | residential | parking");
-    v.Field("cloud_height_m", cloud_height_m, "height of the cloud layer above the road (m)");
-    v.Field("wind_mps", wind_mps, "drift speed of the clouds (m/s, seeded direction; 0 = static)");
     v.Field("block_x_m", block_x_m, "mean street spacing east-west (m)");
     v.Field("block_y_m", block_y_m, "mean street spacing north-south (m)");
     v.Field("node_jitter_m", node_jitter_m, "random shift of each intersection (m)");
@@ -55,6 +53,8 @@ struct TownOptions {
     v.Field("pole_spacing_m", pole_spacing_m, "mean spacing of lamp poles (m, 0 = none)");
     v.Field("parked_car_probability", parked_car_probability, "probability per 7 m parking slot");
     v.Field("dress_radius_m", dress_radius_m, "streets closer than this to the route get objects (m)");
+    v.Field("cloud_height_m", cloud_height_m, "height of the cloud layer above the road (m)");
+    v.Field("wind_mps", wind_mps, "drift speed of the clouds (m/s, seeded direction; 0 = static)");
     v.Field("texture_dir", texture_dir, "photo textures; empty = <repo>/data/textures");
   }
   void Check() const;
