@@ -13,6 +13,7 @@
 #include "hdpv/core/error.h"
 #include "hdpv/core/fs.h"
 #include "hdpv/core/logging.h"
+#include "hdpv/core/memory.h"
 #include "hdpv/core/progress.h"
 #include "hdpv/depth/depth_accuracy.h"
 #include "hdpv/depth/interpolation_densifier.h"
@@ -88,6 +89,7 @@ void Print(std::ostream& os, const char* name, const depth::DepthErrorStats& s) 
 }  // namespace
 
 int main(int argc, char** argv) {
+  hdpv::core::KeepFreedMemory();
   CLI::App app{"Densify LiDAR depth of a YUTO-layout sequence and measure it against depth_gt inside OR_t "
                "and in a band around it.",
                "hdpv_depth"};
@@ -163,7 +165,7 @@ int main(int argc, char** argv) {
       depth::DenseDepth dense;
       depth::PanoDarsResult pr;
       if (panodars) {
-        pr = panodars->Run(frame->image, sparse);
+        pr = panodars->Run(frame->image, sparse, /*intermediates=*/!png_dir.empty());
         dense = pr.depth;
         net_ms += pr.timings.network_ms;
         s1_ms += pr.timings.stage1_ms;
@@ -213,7 +215,7 @@ int main(int argc, char** argv) {
         if (panodars) {
           panels.push_back({"network", Colour(pr.network)});
           cv::Mat s1;
-          pr.stage1.copyTo(s1, dense.or_mask);
+          pr.stage1.copyTo(s1, dense.or_mask);  // intermediates: stage1 is set
           panels.push_back({"PanoDARS stage 1", Colour(s1)});
           if (!pr.stage2.empty()) panels.push_back({"PanoDARS stage 2", Colour(pr.stage2)});
         }

@@ -9,10 +9,12 @@
 
 #include "hdpv/core/error.h"
 #include "hdpv/core/fs.h"
+#include "hdpv/core/memory.h"
 #include "hdpv/io/yuto_calibration.h"
 #include "hdpv/io/yuto_dataset.h"
 
 int main(int argc, char** argv) {
+  hdpv::core::KeepFreedMemory();
   CLI::App app{
       "Project a YUTO LiDAR scan (.bin, float32 x y z intensity) into a W x H equirectangular "
       "panorama with the reference MATLAB script's chain and pixel convention.\n"

@@ -9,11 +9,13 @@
 #include "hdpv/core/error.h"
 #include "hdpv/core/fs.h"
 #include "hdpv/core/logging.h"
+#include "hdpv/core/memory.h"
 #include "hdpv/sim/options.h"
 #include "hdpv/sim/overlay.h"
 #include "hdpv/sim/simulator.h"
 
 int main(int argc, char** argv) {
+  hdpv::core::KeepFreedMemory();
   std::string presets;
   for (const auto& n : hdpv::sim::PresetNames()) presets += (presets.empty() ? "" : ", ") + n;
   CLI::App app{"Generate a simulated YUTO-layout sequence (Embree-rendered town, tilted 32-beam LiDAR, "

@@ -5,9 +5,11 @@
 #include <iostream>
 
 #include "hdpv/core/error.h"
+#include "hdpv/core/memory.h"
 #include "hdpv/pipeline/run.h"
 
 int main(int argc, char** argv) {
+  hdpv::core::KeepFreedMemory();
   CLI::App app{
       "hdpv_slam: Hybrid Depth-augmented Panoramic Visual SLAM on a YUTO-layout sequence.\n"
       "Writes trajectory_tum.txt, keyframes_tum.txt, map.ply, config_effective.yaml, run.log,\n"

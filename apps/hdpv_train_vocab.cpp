@@ -13,6 +13,7 @@
 
 #include "hdpv/core/error.h"
 #include "hdpv/core/fs.h"
+#include "hdpv/core/memory.h"
 #include "hdpv/loop/vocabulary.h"
 
 namespace fs = std::filesystem;
@@ -45,6 +46,7 @@ std::vector<fs::path> ListImages(const fs::path& dir, int max_images) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  hdpv::core::KeepFreedMemory();
   CLI::App app{
       "Train the loop-closing vocabulary: ORB (cv::ORB) on each image, then a k-majority "
       "vocabulary tree with TF-IDF weights, written to --out (binary, atomically). Training is "

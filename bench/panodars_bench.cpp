@@ -7,6 +7,7 @@
 #include <cstdlib>
 #include <string>
 
+#include "hdpv/core/memory.h"
 #include "hdpv/depth/panodars.h"
 
 namespace {
@@ -55,7 +56,7 @@ void Run(benchmark::State& state, int stages) {
   const PanoDarsDensifier d(Options(stages));
   PanoDarsTimings t;
   for (auto _ : state) {
-    const PanoDarsResult r = d.Run(Image(), Sparse());
+    const PanoDarsResult r = d.Run(Image(), Sparse(), /*intermediates=*/false);  // what hdpv_slam runs
     t = r.timings;
     benchmark::DoNotOptimize(r.depth.range.data);
   }
@@ -82,4 +83,11 @@ BENCHMARK(BM_DelaunayCorrection)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 
-BENCHMARK_MAIN();
+int main(int argc, char** argv) {
+  hdpv::core::KeepFreedMemory();  // as the apps do
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}

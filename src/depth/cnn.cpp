@@ -1,5 +1,6 @@
 #include "hdpv/depth/cnn.h"
 
+#include <opencv2/core/utility.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include <cmath>
@@ -24,10 +25,10 @@ inline int Tap(int o, int k, const Layer& l) { return o * l.stride - l.pad + k *
 
 // im2col restricted to the listed output pixels (indices into out_rows x out_cols),
 // rows ordered (ky, kx, channel): each tap copies one contiguous pixel column.
-Eigen::MatrixXf Im2Col(const Layer& l, const Tensor& x, int out_cols, const std::vector<int>& pixels) {
+Eigen::MatrixXf Im2Col(const Layer& l, const Tensor& x, int out_cols, const int* pixels, size_t n) {
   const int k = l.kernel, in = l.in;
-  Eigen::MatrixXf col(in * k * k, static_cast<Eigen::Index>(pixels.size()));
-  for (size_t j = 0; j < pixels.size(); ++j) {
+  Eigen::MatrixXf col(in * k * k, static_cast<Eigen::Index>(n));
+  for (size_t j = 0; j < n; ++j) {
     const int oy = pixels[j] / out_cols, ox = pixels[j] % out_cols;
     float* dst = col.col(static_cast<Eigen::Index>(j)).data();
     for (int ky = 0; ky < k; ++ky) {
@@ -45,16 +46,30 @@ Eigen::MatrixXf Im2Col(const Layer& l, const Tensor& x, int out_cols, const std:
   return col;
 }
 
+// Output pixels per GEMM: the im2col block stays in cache, and the chunks are
+// spread over the cores. The chunking is fixed (not per thread count), so
+// every column is computed the same way on any machine load.
+constexpr size_t kConvChunk = 256;
+
 Tensor ConvAt(const Layer& l, const Tensor& x, const std::vector<int>& pixels) {
   HDPV_CHECK(x.channels == l.in, "conv expects " << l.in << " channels, got " << x.channels);
   const cv::Size os = OutputSize(l, x.rows, x.cols);
   Tensor y(l.out, os.height, os.width);
   if (pixels.empty()) return y;
-  // Column-major im2col is contiguous per output pixel; the transposed input
-  // (pixels x channels) would be faster to gather, but the net is tiny.
-  const Eigen::MatrixXf col = Im2Col(l, x, os.width, pixels);
-  const Eigen::MatrixXf r = (l.weight_tap * col).colwise() + l.bias;
-  for (size_t j = 0; j < pixels.size(); ++j) y.data.col(pixels[j]) = r.col(static_cast<Eigen::Index>(j));
+  const size_t n = pixels.size();
+  const int chunks = static_cast<int>((n + kConvChunk - 1) / kConvChunk);
+  auto body = [&](const cv::Range& range) {
+    for (int ch = range.start; ch < range.end; ++ch) {
+      const size_t a = static_cast<size_t>(ch) * kConvChunk, m = std::min(n, a + kConvChunk) - a;
+      const Eigen::MatrixXf col = Im2Col(l, x, os.width, pixels.data() + a, m);
+      Eigen::MatrixXf r(l.out, static_cast<Eigen::Index>(m));
+      r.noalias() = l.weight_tap * col;
+      r.colwise() += l.bias;
+      for (size_t j = 0; j < m; ++j) y.data.col(pixels[a + j]) = r.col(static_cast<Eigen::Index>(j));
+    }
+  };
+  if (chunks > 1) cv::parallel_for_(cv::Range(0, chunks), body);
+  else body(cv::Range(0, chunks));
   return y;
 }
 
@@ -76,16 +91,18 @@ Tensor UpsampleBilinear(const Tensor& x, int f) {
   Tensor y(x.channels, x.rows * f, x.cols * f);
   std::vector<BilinearTap> tx(y.cols);
   for (int c = 0; c < y.cols; ++c) tx[c] = SourceTap(c, f, x.cols);
-  for (int r = 0; r < y.rows; ++r) {
-    const BilinearTap ty = SourceTap(r, f, x.rows);
-    for (int c = 0; c < y.cols; ++c) {
-      const BilinearTap& t = tx[c];
-      const int a = ty.i0 * x.cols, b = ty.i1 * x.cols;
-      y.data.col(r * y.cols + c) =
-          (1 - ty.w1) * ((1 - t.w1) * x.data.col(a + t.i0) + t.w1 * x.data.col(a + t.i1)) +
-          ty.w1 * ((1 - t.w1) * x.data.col(b + t.i0) + t.w1 * x.data.col(b + t.i1));
+  cv::parallel_for_(cv::Range(0, y.rows), [&](const cv::Range& rows) {
+    for (int r = rows.start; r < rows.end; ++r) {
+      const BilinearTap ty = SourceTap(r, f, x.rows);
+      for (int c = 0; c < y.cols; ++c) {
+        const BilinearTap& t = tx[c];
+        const int a = ty.i0 * x.cols, b = ty.i1 * x.cols;
+        y.data.col(r * y.cols + c) =
+            (1 - ty.w1) * ((1 - t.w1) * x.data.col(a + t.i0) + t.w1 * x.data.col(a + t.i1)) +
+            ty.w1 * ((1 - t.w1) * x.data.col(b + t.i0) + t.w1 * x.data.col(b + t.i1));
+      }
     }
-  }
+  });
   return y;
 }
 

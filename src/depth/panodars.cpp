@@ -1,8 +1,10 @@
 #include "hdpv/depth/panodars.h"
 
+#include <opencv2/core/utility.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <memory>
@@ -42,6 +44,7 @@ class WrappedDelaunay {
     interp_ = std::make_unique<DelaunayInterpolator>(sites, cv::Size(width + 2 * wrap_, rows), max_edge);
   }
   const Barycentric& At(int col, int row) const { return interp_->At(col + wrap_, row - r0_); }
+  int Source(int site) const { return source_[static_cast<size_t>(site)]; }  // index into the input points
   // Per-input values -> per-site values.
   void Expand(const std::vector<float>& v, std::vector<float>* out) const {
     out->resize(source_.size());
@@ -176,30 +179,33 @@ cv::Mat CorrectWithDelaunay(const cv::Mat& network_range, const SparseDepth& spa
   q.Expand(lidar, &site_lidar);
   q.Expand(net, &site_net);
   const float spread = static_cast<float>(max_relative_spread);
-  for (int r = rmin; r <= rmax; ++r) {
-    const float* n = network_range.ptr<float>(r);
-    float* o = out.ptr<float>(r);
-    uint8_t* m = or_mask ? or_mask->ptr<uint8_t>(r) : nullptr;
-    for (int c = 0; c < network_range.cols; ++c) {
-      const Barycentric& b = q.At(c, r);
-      if (!b.valid() || !(n[c] > 0)) continue;
-      if (spread > 0) {
-        const float r0 = site_lidar[b.site[0]], r1 = site_lidar[b.site[1]], r2 = site_lidar[b.site[2]];
-        const float lo = std::min({r0, r1, r2}), hi = std::max({r0, r1, r2});
-        if (hi - lo > spread * lo) {
-          int best = b.site[0];
-          for (int k : b.site)
-            if (std::abs(site_net[k] - n[c]) < std::abs(site_net[best] - n[c])) best = k;
-          if (std::abs(site_net[best] - n[c]) > spread * site_net[best]) continue;
-          o[c] = std::max(0.f, n[c] + site_offset[best]);
-          if (m) m[c] = 255;
-          continue;
+  auto rows = [&](const cv::Range& range) {
+    for (int r = range.start; r < range.end; ++r) {
+      const float* n = network_range.ptr<float>(r);
+      float* o = out.ptr<float>(r);
+      uint8_t* m = or_mask ? or_mask->ptr<uint8_t>(r) : nullptr;
+      for (int c = 0; c < network_range.cols; ++c) {
+        const Barycentric& b = q.At(c, r);
+        if (!b.valid() || !(n[c] > 0)) continue;
+        if (spread > 0) {
+          const float r0 = site_lidar[b.site[0]], r1 = site_lidar[b.site[1]], r2 = site_lidar[b.site[2]];
+          const float lo = std::min({r0, r1, r2}), hi = std::max({r0, r1, r2});
+          if (hi - lo > spread * lo) {
+            int best = b.site[0];
+            for (int k : b.site)
+              if (std::abs(site_net[k] - n[c]) < std::abs(site_net[best] - n[c])) best = k;
+            if (std::abs(site_net[best] - n[c]) > spread * site_net[best]) continue;
+            o[c] = std::max(0.f, n[c] + site_offset[best]);
+            if (m) m[c] = 255;
+            continue;
+          }
         }
+        o[c] = std::max(0.f, n[c] + b.Apply(site_offset));
+        if (m) m[c] = 255;
       }
-      o[c] = std::max(0.f, n[c] + b.Apply(site_offset));
-      if (m) m[c] = 255;
     }
-  }
+  };
+  cv::parallel_for_(cv::Range(rmin, rmax + 1), rows, 8);
   return out;
 }
 
@@ -214,10 +220,10 @@ PanoDarsDensifier::PanoDarsDensifier(const Options& options, Cnn net) : options_
 }
 
 DenseDepth PanoDarsDensifier::Densify(const cv::Mat& image_bgr, const SparseDepth& sparse) {
-  return Run(image_bgr, sparse).depth;
+  return Run(image_bgr, sparse, /*intermediates=*/false).depth;
 }
 
-PanoDarsResult PanoDarsDensifier::Run(const cv::Mat& image_bgr, const SparseDepth& all) const {
+PanoDarsResult PanoDarsDensifier::Run(const cv::Mat& image_bgr, const SparseDepth& all, bool intermediates) const {
   const auto t0 = Clock::now();
   const SparseDepth sparse = Thin(all, options_.site_cell_px);
   const cv::Size size = sparse.range.size();
@@ -261,8 +267,12 @@ PanoDarsResult PanoDarsDensifier::Run(const cv::Mat& image_bgr, const SparseDept
   res.timings.network_ms = Ms(t0, t1);
 
   cv::Mat or_mask;
-  res.stage1 = CorrectWithDelaunay(res.network, sparse, options_.max_edge_px, options_.wrap_px, &or_mask,
+  if (options_.stages == 1 || intermediates) {
+    res.stage1 = CorrectWithDelaunay(res.network, sparse, options_.max_edge_px, options_.wrap_px, &or_mask,
                                      options_.max_relative_spread);
+  } else {
+    res.stage1.release();  // stage 2 replaces it; computing it would cost a Delaunay correction
+  }
   const auto t2 = Clock::now();
   res.timings.stage1_ms = Ms(t1, t2);
   cv::Mat final_depth = res.stage1, final_network = res.network;
@@ -286,17 +296,34 @@ PanoDarsResult PanoDarsDensifier::Run(const cv::Mat& image_bgr, const SparseDept
     std::vector<cv::Point> used_px;
     for (size_t i : used) used_px.emplace_back(sparse.samples[i].col, sparse.samples[i].row);
     const WrappedDelaunay q(used_px, size.width, rmin, rmax - rmin + 1, options_.wrap_px, options_.max_edge_px);
-    std::vector<size_t> scored;
-    std::vector<Barycentric> scored_w;
+    // A held-out return's corrected depth reads only the offsets at the three
+    // vertices of its triangle, so the loss needs the network at those
+    // vertices and at the held-out returns, nothing else.
+    struct Scored {
+      size_t sample;
+      std::array<int, 3> vertex;  // into `active`
+      std::array<float, 3> weight;
+    };
+    std::vector<size_t> active;
+    std::vector<int> slot(used.size(), -1);
+    std::vector<Scored> scored;
     for (size_t i : held) {
       const Barycentric& b = q.At(sparse.samples[i].col, sparse.samples[i].row);
       if (!b.valid()) continue;
-      scored.push_back(i);
-      scored_w.push_back(b);
+      Scored sc{i, {}, b.weight};
+      for (int k = 0; k < 3; ++k) {
+        const int u = q.Source(b.site[k]);
+        if (slot[u] < 0) {
+          slot[u] = static_cast<int>(active.size());
+          active.push_back(used[u]);
+        }
+        sc.vertex[k] = slot[u];
+      }
+      scored.push_back(sc);
     }
     cv::Mat need(head.rows, head.cols, CV_8U, cv::Scalar(0));
-    for (size_t i : used) strip.MarkTaps(sparse.samples[i].row, sparse.samples[i].col, &need);
-    for (size_t i : scored) strip.MarkTaps(sparse.samples[i].row, sparse.samples[i].col, &need);
+    for (size_t i : active) strip.MarkTaps(sparse.samples[i].row, sparse.samples[i].col, &need);
+    for (const Scored& sc : scored) strip.MarkTaps(sparse.samples[sc.sample].row, sparse.samples[sc.sample].col, &need);
     const HeadPlan plan = net_.PlanHead(features.rows, features.cols, need);
     // Biases are searched in units of each channel's spread so one box fits all.
     const int c = features.channels;
@@ -305,32 +332,37 @@ PanoDarsResult PanoDarsDensifier::Run(const cv::Mat& image_bgr, const SparseDept
       const Eigen::ArrayXf row = features.data.row(k).array();
       sigma(k) = std::max(1e-3f, std::sqrt((row - row.mean()).square().mean()));
     }
-    std::vector<float> offset(used.size()), site_offset;
+    // Pure (no shared state): PSO evaluates a sweep's particles in parallel.
     auto loss = [&](const Eigen::VectorXd& x) {
+      if (scored.empty()) return 0.0;
       const Tensor out = net_.HeadMasked(Modulate(features, x, sigma), plan);
-      for (size_t k = 0; k < used.size(); ++k) {
-        const DepthSample& s = sparse.samples[used[k]];
+      std::vector<float> offset(active.size());
+      for (size_t k = 0; k < active.size(); ++k) {
+        const DepthSample& s = sparse.samples[active[k]];
         offset[k] = s.range_m - strip.Sample(out, s.row, s.col);
       }
-      q.Expand(offset, &site_offset);
-      if (scored.empty()) return 0.0;
       double sum = 0;
-      for (size_t k = 0; k < scored.size(); ++k) {
-        const DepthSample& s = sparse.samples[scored[k]];
-        const float corrected = strip.Sample(out, s.row, s.col) + scored_w[k].Apply(site_offset);
+      for (const Scored& sc : scored) {
+        const DepthSample& s = sparse.samples[sc.sample];
+        float corrected = strip.Sample(out, s.row, s.col);
+        for (int k = 0; k < 3; ++k) corrected += sc.weight[k] * offset[sc.vertex[k]];
         sum += std::abs(corrected - s.range_m);
       }
       return sum / static_cast<double>(scored.size());
     };
     res.timings.pso_loss_initial = loss(Eigen::VectorXd::Zero(2 * c));
-    const PsoResult best = MinimizePso(loss, 2 * c, options_.pso);
+    const PsoResult best = MinimizePso(loss, 2 * c, options_.pso, /*parallel=*/true);
     res.timings.pso_evaluations = best.evaluations + 1;
     res.timings.pso_loss_final = best.best_cost;
     final_network = StripDepth(strip, net_.Head(Modulate(features, best.best_x, sigma)), size);
+    const auto t3 = Clock::now();
+    res.timings.stage2_ms = Ms(t2, t3);
     res.stage2 = CorrectWithDelaunay(final_network, sparse, options_.max_edge_px, options_.wrap_px, &or_mask,
                                      options_.max_relative_spread);
     final_depth = res.stage2;
-    res.timings.stage2_ms = Ms(t2, Clock::now());
+    // Stage 1 is the correction that makes the output; the preview of the
+    // unmodified network's correction (intermediates) is in total_ms only.
+    res.timings.stage1_ms = Ms(t3, Clock::now());
   }
 
   // OR_t gets the corrected depth; the rest of the strip keeps the (untrusted) network depth.

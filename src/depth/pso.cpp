@@ -1,5 +1,7 @@
 #include "hdpv/depth/pso.h"
 
+#include <opencv2/core/utility.hpp>
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -20,7 +22,7 @@ void PsoOptions::Check() const {
                     "the origin must lie inside [lower, upper]");
 }
 
-PsoResult MinimizePso(const PsoCost& cost, int dim, const PsoOptions& o) {
+PsoResult MinimizePso(const PsoCost& cost, int dim, const PsoOptions& o, bool parallel) {
   o.Check();
   HDPV_CHECK(dim >= 1, "PSO dimension " << dim);
   std::mt19937_64 rng(o.seed);
@@ -41,8 +43,18 @@ PsoResult MinimizePso(const PsoCost& cost, int dim, const PsoOptions& o) {
 
   PsoResult res;
   res.best_cost = std::numeric_limits<double>::infinity();
+  std::vector<double> sweep(n);
+  auto evaluate_all = [&] {
+    if (parallel && n > 1) {
+      cv::parallel_for_(cv::Range(0, n), [&](const cv::Range& r) {
+        for (int i = r.start; i < r.end; ++i) sweep[i] = cost(x[i]);
+      }, n);
+    } else {
+      for (int i = 0; i < n; ++i) sweep[i] = cost(x[i]);
+    }
+  };
   auto evaluate = [&](int i) {
-    double c = cost(x[i]);
+    double c = sweep[i];
     ++res.evaluations;
     if (!std::isfinite(c)) c = std::numeric_limits<double>::infinity();  // NaN never wins
     if (pbest[i].size() == 0 || c < pcost[i]) {
@@ -54,6 +66,7 @@ PsoResult MinimizePso(const PsoCost& cost, int dim, const PsoOptions& o) {
       res.best_x = x[i];
     }
   };
+  evaluate_all();
   for (int i = 0; i < n; ++i) evaluate(i);
   res.best_cost_per_iteration.push_back(res.best_cost);
 
@@ -73,6 +86,7 @@ PsoResult MinimizePso(const PsoCost& cost, int dim, const PsoOptions& o) {
         v[i](d) = vd;
       }
     }
+    evaluate_all();
     for (int i = 0; i < n; ++i) evaluate(i);
     res.best_cost_per_iteration.push_back(res.best_cost);
   }

@@ -152,6 +152,13 @@ TEST(PanoDarsDensifier, StageTwoNeverWorsensTheHeldOutLossAndIsDeterministic) {
   EXPECT_GT(a.network.at<float>(40, 10), 0.f);
   const PanoDarsResult b = d.Run(Image(), sparse);
   EXPECT_EQ(cv::norm(a.depth.range, b.depth.range, cv::NORM_INF), 0.0);
+  // Without intermediates (hdpv_slam's path) the answer is the same, and the
+  // unmodified network's correction is skipped.
+  const PanoDarsResult lean = d.Run(Image(), sparse, /*intermediates=*/false);
+  EXPECT_TRUE(lean.stage1.empty());
+  EXPECT_EQ(cv::norm(a.depth.range, lean.depth.range, cv::NORM_INF), 0.0);
+  EXPECT_EQ(cv::norm(a.depth.or_mask, lean.depth.or_mask, cv::NORM_INF), 0.0);
+  EXPECT_EQ(lean.timings.pso_loss_final, a.timings.pso_loss_final);
   o.stages = 1;
   o.site_cell_px = 3;  // thinned sites: OR_t nearly as large
   const PanoDarsResult thin = PanoDarsDensifier(o, SmallNet(1)).Run(Image(), sparse);

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include "hdpv/core/config.h"
 
 namespace hdpv::depth {
@@ -50,6 +52,18 @@ TEST(Pso, DeterministicForASeedAndSeedMatters) {
   o.seed = 2;
   const PsoResult c = MinimizePso(f, 8, o);
   EXPECT_NE(a.best_x, c.best_x);
+}
+
+TEST(Pso, ParallelSweepsGiveTheSerialResult) {
+  PsoOptions o;
+  o.particles = 9;
+  o.iterations = 6;
+  auto f = [](const Eigen::VectorXd& x) { return (x.array() - 0.07).square().sum() + std::abs(x(0)); };
+  const PsoResult serial = MinimizePso(f, 5, o, false), parallel = MinimizePso(f, 5, o, true);
+  EXPECT_EQ(serial.best_x, parallel.best_x);
+  EXPECT_EQ(serial.best_cost, parallel.best_cost);
+  EXPECT_EQ(serial.best_cost_per_iteration, parallel.best_cost_per_iteration);
+  EXPECT_EQ(parallel.evaluations, 9 * 7);
 }
 
 TEST(Pso, StaysInBoundsAndNeverWorseThanOrigin) {

@@ -65,8 +65,8 @@ struct PanoDarsOptions {
 
 struct PanoDarsTimings {
   double network_ms = 0;  // crop, body, full head
-  double stage1_ms = 0;   // final Delaunay correction
-  double stage2_ms = 0;   // PSO (plan, evaluations, final head)
+  double stage1_ms = 0;   // the Delaunay correction that makes the output
+  double stage2_ms = 0;   // PSO (split, plan, evaluations, head with the result)
   double total_ms = 0;
   int pso_evaluations = 0;
   double pso_loss_initial = 0;  // held-out MAE (m) with X = identity
@@ -76,7 +76,7 @@ struct PanoDarsTimings {
 struct PanoDarsResult {
   DenseDepth depth;     // the densifier's answer (stage 2 if run, else stage 1)
   cv::Mat network;      // CV_32F: D = H(G(I)) on the strip, 0 elsewhere
-  cv::Mat stage1;       // CV_32F: correction of the unmodified network
+  cv::Mat stage1;       // CV_32F: correction of the unmodified network (empty: see Run)
   cv::Mat stage2;       // CV_32F: correction of the PSO-modulated network (empty for stages = 1)
   PanoDarsTimings timings;
 };
@@ -100,8 +100,10 @@ class PanoDarsDensifier final : public Densifier {
 
   std::string name() const override { return "panodars"; }
   DenseDepth Densify(const cv::Mat& image_bgr, const SparseDepth& sparse) override;
-  // Densify with the intermediate images and per-stage times.
-  PanoDarsResult Run(const cv::Mat& image_bgr, const SparseDepth& sparse) const;
+  // Densify with the intermediate images and per-stage times. intermediates =
+  // false (what Densify uses) skips the stage-1 correction of the unmodified
+  // network when stage 2 replaces it (stage1 is then empty).
+  PanoDarsResult Run(const cv::Mat& image_bgr, const SparseDepth& sparse, bool intermediates = true) const;
   const Cnn& network() const { return net_; }
 
  private:

@@ -49,8 +49,10 @@ struct PsoResult {
 
 using PsoCost = std::function<double(const Eigen::VectorXd&)>;
 
-// Minimises cost over [lower, upper]^dim. Deterministic for a given seed: the
-// cost is called in a fixed order (particle 0..n-1 each iteration).
-PsoResult MinimizePso(const PsoCost& cost, int dim, const PsoOptions& options);
+// Minimises cost over [lower, upper]^dim. Deterministic for a given seed.
+// parallel: a sweep's particles are evaluated concurrently (cost must then be
+// thread-safe and pure); the bookkeeping runs in particle order afterwards, so
+// the result is the same as with parallel = false.
+PsoResult MinimizePso(const PsoCost& cost, int dim, const PsoOptions& options, bool parallel = false);
 
 }  // namespace hdpv::depth
