@@ -10,6 +10,7 @@
 #include <memory>
 #include <sstream>
 
+#include "hdpv/core/config.h"
 #include "hdpv/core/error.h"
 #include "hdpv/core/fs.h"
 #include "hdpv/core/logging.h"
@@ -109,6 +110,10 @@ int main(int argc, char** argv) {
   app.add_option("--gt-motion", gt_motion, "move each scan to the image time with the ground-truth poses");
   app.add_option("--json", json_path, "write the summary as JSON");
   app.add_option("--png-dir", png_dir, "write colour-mapped depth strips per frame");
+  std::vector<std::string> sets;
+  app.add_option("--set", sets,
+                 "override an option: panodars.KEY=VALUE or interp.KEY=VALUE, keys as in a config's "
+                 "depth.densifier section (repeatable; the flags above win)");
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -116,6 +121,23 @@ int main(int argc, char** argv) {
   }
   core::SetupLogging({"warn", "", true});
   try {
+    if (!sets.empty()) {
+      // Flags given on the command line are applied again after the overrides.
+      const depth::PanoDarsOptions from_flags = pd;
+      YAML::Node root;
+      for (const std::string& a : sets) core::ApplyOverride(root, a);
+      for (auto it = root.begin(); it != root.end(); ++it) {
+        const std::string section = it->first.as<std::string>();
+        HDPV_INPUT_CHECK(section == "panodars" || section == "interp",
+                         "--set " << section << ".*: the sections are panodars and interp");
+      }
+      core::ReadOptions(root["panodars"], "--set", pd, "panodars");
+      core::ReadOptions(root["interp"], "--set", interp, "interp");
+      if (app.count("--stages")) pd.stages = from_flags.stages;
+      if (app.count("--model")) pd.model = from_flags.model;
+      if (app.count("--pso-particles")) pd.pso.particles = from_flags.pso.particles;
+      if (app.count("--pso-iterations")) pd.pso.iterations = from_flags.pso.iterations;
+    }
     pd.Check();
     const FrameRange range = ParseFrames(frames);
     io::DatasetOptions dopt;
@@ -137,6 +159,7 @@ int main(int argc, char** argv) {
     size_t returns = 0;
     double ms = 0, net_ms = 0, s1_ms = 0, s2_ms = 0, proj_ms = 0, pso_before = 0, pso_after = 0;
     size_t features_with_depth = 0, features_total = 0, or_pixels = 0, n = 0, skipped = 0;
+    size_t features_only_method = 0, features_only_interp = 0;  // PanoDARS runs: depth from one of the two only
     core::Progress progress("hdpv_depth", static_cast<size_t>((last - range.first) / range.step + 1), true);
     for (int i = range.first; i <= last; i += range.step) {
       std::string error;
@@ -193,7 +216,15 @@ int main(int argc, char** argv) {
       or_pixels += acc.or_pixels;
       const features::FrameFeatures f = extractor.Extract(frame->image);
       features_total += f.uv.size();
-      for (const Eigen::Vector2d& uv : f.uv) features_with_depth += depth::SampleDepth(dense, uv) > 0 ? 1 : 0;
+      for (const Eigen::Vector2d& uv : f.uv) {
+        const bool mine = depth::SampleDepth(dense, uv) > 0;
+        features_with_depth += mine ? 1 : 0;
+        if (panodars) {
+          const bool theirs = depth::SampleDepth(base, uv) > 0;
+          features_only_method += mine && !theirs ? 1 : 0;
+          features_only_interp += theirs && !mine ? 1 : 0;
+        }
+      }
       ++n;
 
       if (!png_dir.empty()) {
@@ -250,7 +281,11 @@ int main(int argc, char** argv) {
       Print(report, "pixels in both OR_t, interp  ", common_interp.Stats());
     }
     report << "LiDAR returns per frame " << returns / n << "; OR_t pixels per frame " << or_pixels / n << "; ORB features with depth per frame "
-           << features_with_depth / fn << " of " << features_total / fn << "\n"
+           << features_with_depth / fn << " of " << features_total / fn;
+    if (panodars)
+      report << " (" << features_only_method / fn << " that interp leaves without, " << features_only_interp / fn
+             << " that only interp gives depth)";
+    report << "\n"
            << "ms per frame: densify " << ms / fn << " (network " << net_ms / fn << ", stage 1 " << s1_ms / fn
            << ", stage 2 " << s2_ms / fn << "), projection " << proj_ms / fn << "\n";
     if (panodars && pd.stages == 2)
@@ -263,6 +298,8 @@ int main(int argc, char** argv) {
            << ",\n  \"rmse_m\": " << s.rmse_m << ",\n  \"absrel\": " << s.absrel << ",\n  \"delta1\": " << s.delta1
            << ",\n  \"or_pixels_per_frame\": " << or_pixels / fn << ",\n  \"features_with_depth\": "
            << features_with_depth / fn << ",\n  \"features_per_frame\": " << features_total / fn
+           << ",\n  \"features_only_this_method\": " << features_only_method / fn
+           << ",\n  \"features_only_interp\": " << features_only_interp / fn
            << ",\n  \"ms_per_frame\": " << ms / fn << ",\n  \"network_ms\": " << net_ms / fn
            << ",\n  \"stage1_ms\": " << s1_ms / fn << ",\n  \"stage2_ms\": " << s2_ms / fn
            << ",\n  \"projection_ms\": " << proj_ms / fn << ",\n  \"returns_per_frame\": " << returns / fn
