@@ -26,7 +26,7 @@ DelaunayInterpolator::DelaunayInterpolator(const std::vector<cv::Point2f>& sites
                                            double max_edge_px)
     : size_(image_size), sites_(sites) {
   HDPV_CHECK(size_.width > 0 && size_.height > 0, "empty image size");
-  pixel_weights_.assign(static_cast<size_t>(size_.area()), Barycentric{});
+  pixel_triangle_.assign(static_cast<size_t>(size_.area()), -1);
   std::unordered_map<uint64_t, int> index;
   index.reserve(sites.size() * 2);
   cv::Subdiv2D subdiv(cv::Rect(0, 0, size_.width, size_.height));
@@ -68,7 +68,9 @@ DelaunayInterpolator::DelaunayInterpolator(const std::vector<cv::Point2f>& sites
     if (std::max({sq(a, b), sq(b, c), sq(c, a)}) > max_edge_sq) continue;
     const double den = double(b.y - c.y) * (a.x - c.x) + double(c.x - b.x) * (a.y - c.y);
     if (std::abs(den) < 1e-9) continue;  // degenerate (collinear) triangle
+    const int id = static_cast<int>(triangles_.size());
     triangles_.push_back(tri);
+    den_.push_back(den);
     const int x0 = std::max(0, static_cast<int>(std::ceil(std::min({a.x, b.x, c.x}))));
     const int x1 = std::min(size_.width - 1, static_cast<int>(std::floor(std::max({a.x, b.x, c.x}))));
     const int y0 = std::max(0, static_cast<int>(std::ceil(std::min({a.y, b.y, c.y}))));
@@ -80,12 +82,24 @@ DelaunayInterpolator::DelaunayInterpolator(const std::vector<cv::Point2f>& sites
         const double w1 = (double(c.y - a.y) * (x - c.x) + double(a.x - c.x) * (y - c.y)) / den;
         const double w2 = 1.0 - w0 - w1;
         if (w0 < -eps || w1 < -eps || w2 < -eps) continue;
-        Barycentric& bw = pixel_weights_[static_cast<size_t>(y) * size_.width + x];
-        bw.site = tri;
-        bw.weight = {static_cast<float>(w0), static_cast<float>(w1), static_cast<float>(w2)};
+        pixel_triangle_[static_cast<size_t>(y) * size_.width + x] = id;
       }
     }
   }
+}
+
+Barycentric DelaunayInterpolator::Weights(int triangle, int x, int y) const {
+  // The rasteriser's formula, so a pixel gets exactly the weights it was accepted with.
+  const std::array<int, 3>& tri = triangles_[static_cast<size_t>(triangle)];
+  const cv::Point2f a = sites_[tri[0]], b = sites_[tri[1]], c = sites_[tri[2]];
+  const double den = den_[static_cast<size_t>(triangle)];
+  const double w0 = (double(b.y - c.y) * (x - c.x) + double(c.x - b.x) * (y - c.y)) / den;
+  const double w1 = (double(c.y - a.y) * (x - c.x) + double(a.x - c.x) * (y - c.y)) / den;
+  const double w2 = 1.0 - w0 - w1;
+  Barycentric bw;
+  bw.site = tri;
+  bw.weight = {static_cast<float>(w0), static_cast<float>(w1), static_cast<float>(w2)};
+  return bw;
 }
 
 void DelaunayInterpolator::Interpolate(const std::vector<float>& values, cv::Mat* out, cv::Mat* covered,
@@ -102,10 +116,11 @@ void DelaunayInterpolator::Interpolate(const std::vector<float>& values, cv::Mat
     float* o = out->ptr<float>(y);
     uint8_t* cv = covered ? covered->ptr<uint8_t>(y) : nullptr;
     const uint8_t* r = roi.empty() ? nullptr : roi.ptr<uint8_t>(y);
-    const Barycentric* bw = &pixel_weights_[static_cast<size_t>(y) * size_.width];
     for (int x = 0; x < size_.width; ++x) {
-      if (!bw[x].valid() || (r && !r[x])) continue;
-      o[x] = bw[x].Apply(values);
+      if (r && !r[x]) continue;
+      const Barycentric bw = At(x, y);
+      if (!bw.valid()) continue;
+      o[x] = bw.Apply(values);
       if (cv) cv[x] = 255;
     }
   }

@@ -43,7 +43,7 @@ class WrappedDelaunay {
     }
     interp_ = std::make_unique<DelaunayInterpolator>(sites, cv::Size(width + 2 * wrap_, rows), max_edge);
   }
-  const Barycentric& At(int col, int row) const { return interp_->At(col + wrap_, row - r0_); }
+  Barycentric At(int col, int row) const { return interp_->At(col + wrap_, row - r0_); }
   int Source(int site) const { return source_[static_cast<size_t>(site)]; }  // index into the input points
   // Per-input values -> per-site values.
   void Expand(const std::vector<float>& v, std::vector<float>* out) const {
@@ -185,7 +185,7 @@ cv::Mat CorrectWithDelaunay(const cv::Mat& network_range, const SparseDepth& spa
       float* o = out.ptr<float>(r);
       uint8_t* m = or_mask ? or_mask->ptr<uint8_t>(r) : nullptr;
       for (int c = 0; c < network_range.cols; ++c) {
-        const Barycentric& b = q.At(c, r);
+        const Barycentric b = q.At(c, r);
         if (!b.valid() || !(n[c] > 0)) continue;
         if (spread > 0) {
           const float r0 = site_lidar[b.site[0]], r1 = site_lidar[b.site[1]], r2 = site_lidar[b.site[2]];
@@ -308,7 +308,7 @@ PanoDarsResult PanoDarsDensifier::Run(const cv::Mat& image_bgr, const SparseDept
     std::vector<int> slot(used.size(), -1);
     std::vector<Scored> scored;
     for (size_t i : held) {
-      const Barycentric& b = q.At(sparse.samples[i].col, sparse.samples[i].row);
+      const Barycentric b = q.At(sparse.samples[i].col, sparse.samples[i].row);
       if (!b.valid()) continue;
       Scored sc{i, {}, b.weight};
       for (int k = 0; k < 3; ++k) {

@@ -9,6 +9,7 @@
 #include <opencv2/core.hpp>
 
 #include <array>
+#include <cstdint>
 #include <vector>
 
 namespace hdpv::depth {
@@ -33,12 +34,14 @@ class DelaunayInterpolator {
   cv::Size image_size() const { return size_; }
   size_t num_sites() const { return sites_.size(); }
 
-  // For every pixel of the image: the accepted triangle covering it and its
-  // barycentric weights (invalid where none). Computed once, reused for any
-  // set of values at the sites.
-  const std::vector<Barycentric>& PixelWeights() const { return pixel_weights_; }
-  // Weights at one pixel (row-major lookup into PixelWeights()).
-  const Barycentric& At(int col, int row) const { return pixel_weights_[static_cast<size_t>(row) * size_.width + col]; }
+  // The accepted triangle covering a pixel and its barycentric weights
+  // (invalid where none). The triangle of every pixel is found once; the
+  // weights are recomputed per call (a 4-byte index per pixel instead of a
+  // 28-byte entry: the table of a 2000-px panorama stays a few MB).
+  Barycentric At(int col, int row) const {
+    const int t = pixel_triangle_[static_cast<size_t>(row) * size_.width + col];
+    return t < 0 ? Barycentric{} : Weights(t, col, row);
+  }
 
   // Dense interpolation of per-site values: CV_32F of the image size, and
   // (optionally) CV_8U covered mask (255 inside an accepted triangle).
@@ -49,8 +52,11 @@ class DelaunayInterpolator {
  private:
   cv::Size size_;
   std::vector<cv::Point2f> sites_;
+  Barycentric Weights(int triangle, int col, int row) const;
+
   std::vector<std::array<int, 3>> triangles_;
-  std::vector<Barycentric> pixel_weights_;
+  std::vector<double> den_;             // per accepted triangle: twice its signed area
+  std::vector<int32_t> pixel_triangle_;  // per pixel: index into triangles_, -1 = none
 };
 
 }  // namespace hdpv::depth
