@@ -225,7 +225,17 @@ DenseDepth PanoDarsDensifier::Densify(const cv::Mat& image_bgr, const SparseDept
 
 PanoDarsResult PanoDarsDensifier::Run(const cv::Mat& image_bgr, const SparseDepth& all, bool intermediates) const {
   const auto t0 = Clock::now();
-  const SparseDepth sparse = Thin(all, options_.site_cell_px);
+  // Pixel options are given for a 1024-px-wide panorama (the network's
+  // training resolution in px/deg at net_scale 0.5) and scale with the width,
+  // so a 2000- or 8000-px panorama gets the same angular sizes.
+  const double k = all.range.cols / 1024.0;
+  auto px = [k](double v) { return v * k; };
+  const int site_cell = std::clamp(static_cast<int>(std::lround(px(options_.site_cell_px))), 1, 64);
+  const int margin = static_cast<int>(std::lround(px(options_.margin_px)));
+  const int wrap_px = static_cast<int>(std::lround(px(options_.wrap_px)));
+  const double max_edge = px(options_.max_edge_px);
+  const double net_scale = options_.net_scale / k;
+  const SparseDepth sparse = Thin(all, site_cell);
   const cv::Size size = sparse.range.size();
   HDPV_CHECK(image_bgr.type() == CV_8UC3 && image_bgr.size() == size,
              "PanoDARS needs the BGR panorama of the sparse depth's size, got " << image_bgr.size());
@@ -244,16 +254,16 @@ PanoDarsResult PanoDarsDensifier::Run(const cv::Mat& image_bgr, const SparseDept
     rmax = std::max(rmax, s.row);
   }
   Strip strip;
-  strip.r0 = std::max(0, rmin - options_.margin_px);
-  strip.r1 = std::min(size.height, rmax + 1 + options_.margin_px);
-  strip.wrap = std::min(options_.wrap_px, size.width);
+  strip.r0 = std::max(0, rmin - margin);
+  strip.r1 = std::min(size.height, rmax + 1 + margin);
+  strip.wrap = std::min(wrap_px, size.width);
   strip.width = size.width;
   cv::Mat crop;
   cv::copyMakeBorder(image_bgr.rowRange(strip.r0, strip.r1), crop, 0, 0, strip.wrap, strip.wrap,
                      cv::BORDER_WRAP | cv::BORDER_ISOLATED);
   const int stride = net_.body_stride();
   auto net_len = [&](int n) {
-    return std::max(stride, static_cast<int>(std::lround(n * options_.net_scale / stride)) * stride);
+    return std::max(stride, static_cast<int>(std::lround(n * net_scale / stride)) * stride);
   };
   cv::Mat net_in;
   cv::resize(crop, net_in, cv::Size(net_len(crop.cols), net_len(crop.rows)), 0, 0, cv::INTER_AREA);
@@ -268,8 +278,7 @@ PanoDarsResult PanoDarsDensifier::Run(const cv::Mat& image_bgr, const SparseDept
 
   cv::Mat or_mask;
   if (options_.stages == 1 || intermediates) {
-    res.stage1 = CorrectWithDelaunay(res.network, sparse, options_.max_edge_px, options_.wrap_px, &or_mask,
-                                     options_.max_relative_spread);
+    res.stage1 = CorrectWithDelaunay(res.network, sparse, max_edge, wrap_px, &or_mask, options_.max_relative_spread);
   } else {
     res.stage1.release();  // stage 2 replaces it; computing it would cost a Delaunay correction
   }
@@ -295,7 +304,7 @@ PanoDarsResult PanoDarsDensifier::Run(const cv::Mat& image_bgr, const SparseDept
     }
     std::vector<cv::Point> used_px;
     for (size_t i : used) used_px.emplace_back(sparse.samples[i].col, sparse.samples[i].row);
-    const WrappedDelaunay q(used_px, size.width, rmin, rmax - rmin + 1, options_.wrap_px, options_.max_edge_px);
+    const WrappedDelaunay q(used_px, size.width, rmin, rmax - rmin + 1, wrap_px, max_edge);
     // A held-out return's corrected depth reads only the offsets at the three
     // vertices of its triangle, so the loss needs the network at those
     // vertices and at the held-out returns, nothing else.
@@ -357,8 +366,7 @@ PanoDarsResult PanoDarsDensifier::Run(const cv::Mat& image_bgr, const SparseDept
     final_network = StripDepth(strip, net_.Head(Modulate(features, best.best_x, sigma)), size);
     const auto t3 = Clock::now();
     res.timings.stage2_ms = Ms(t2, t3);
-    res.stage2 = CorrectWithDelaunay(final_network, sparse, options_.max_edge_px, options_.wrap_px, &or_mask,
-                                     options_.max_relative_spread);
+    res.stage2 = CorrectWithDelaunay(final_network, sparse, max_edge, wrap_px, &or_mask, options_.max_relative_spread);
     final_depth = res.stage2;
     // Stage 1 is the correction that makes the output; the preview of the
     // unmodified network's correction (intermediates) is in total_ms only.

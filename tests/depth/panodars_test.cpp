@@ -133,8 +133,11 @@ cv::Mat Image() {
 
 TEST(PanoDarsDensifier, StageTwoNeverWorsensTheHeldOutLossAndIsDeterministic) {
   PanoDarsOptions o;
-  o.max_edge_px = 12;
-  o.margin_px = 8;
+  // Pixel options are for a 1024-px-wide panorama; this one is kW wide.
+  const double per_1024 = 1024.0 / kW;
+  o.max_edge_px = 12 * per_1024;
+  o.margin_px = static_cast<int>(std::lround(8 * per_1024));
+  o.net_scale = 0.5 / per_1024;
   o.site_cell_px = 1;  // every return is a site: D̂ = D^s at all of them
   o.pso.particles = 6;
   o.pso.iterations = 4;
@@ -160,7 +163,7 @@ TEST(PanoDarsDensifier, StageTwoNeverWorsensTheHeldOutLossAndIsDeterministic) {
   EXPECT_EQ(cv::norm(a.depth.or_mask, lean.depth.or_mask, cv::NORM_INF), 0.0);
   EXPECT_EQ(lean.timings.pso_loss_final, a.timings.pso_loss_final);
   o.stages = 1;
-  o.site_cell_px = 3;  // thinned sites: OR_t nearly as large
+  o.site_cell_px = static_cast<int>(std::lround(3 * per_1024));  // 3-px cells here: OR_t nearly as large
   const PanoDarsResult thin = PanoDarsDensifier(o, SmallNet(1)).Run(Image(), sparse);
   EXPECT_GT(cv::countNonZero(thin.depth.or_mask), 0.8 * cv::countNonZero(a.depth.or_mask));
   o.site_cell_px = 1;
@@ -168,6 +171,41 @@ TEST(PanoDarsDensifier, StageTwoNeverWorsensTheHeldOutLossAndIsDeterministic) {
   const PanoDarsResult c = one.Run(Image(), sparse);
   EXPECT_TRUE(c.stage2.empty());
   EXPECT_EQ(cv::norm(c.depth.or_mask, a.depth.or_mask, cv::NORM_INF), 0.0);
+}
+
+// One angular scene at two widths: the pixel options scale with the width, so
+// OR_t covers the same fraction of the panorama and the network sees the
+// same number of pixels per degree.
+TEST(PanoDarsDensifier, PixelOptionsScaleWithThePanoramaWidth) {
+  auto run = [](int w, double max_edge_px) {
+    const int h = w / 2;
+    const double k = w / 256.0;  // 1 at 256 px
+    cv::Mat range(h, w, CV_32F, cv::Scalar(0));
+    for (int line = 0; line < 8; ++line)
+      for (int x = 0; x < w; x += static_cast<int>(2 * k)) {
+        const int y = static_cast<int>(std::lround((40 + 8 * line) * k + 4 * k * std::sin(x * 2 * M_PI / w)));
+        range.at<float>(y, x) = 12.f + 3.f * std::sin(x * 2 * M_PI / w);
+      }
+    cv::Mat img(h, w, CV_8UC3);
+    for (int y = 0; y < h; ++y)
+      for (int x = 0; x < w; ++x) img.at<cv::Vec3b>(y, x) = cv::Vec3b((x * 256 / w) % 256, (y * 512 / w) % 256, 90);
+    PanoDarsOptions o;
+    o.stages = 1;
+    o.max_edge_px = max_edge_px;  // at 1024 px: 12 px at 256, 24 px at 512 (the line gap is 8 / 16 px)
+    const PanoDarsResult r = PanoDarsDensifier(o, SmallNet(3)).Run(img, SparseFromImage(range, geometry::EquirectCamera(w, h)));
+    int network_rows = 0;  // rows the network covered (its strip)
+    for (int y = 0; y < h; ++y) network_rows += r.network.at<float>(y, w / 2) > 0;
+    return std::make_pair(cv::countNonZero(r.depth.or_mask) / static_cast<double>(w * h),
+                          network_rows / static_cast<double>(h));
+  };
+  const auto [or_256, strip_256] = run(256, 48);
+  const auto [or_512, strip_512] = run(512, 48);
+  EXPECT_GT(or_256, 0.2);
+  EXPECT_NEAR(or_512, or_256, 0.05 * or_256);
+  EXPECT_NEAR(strip_512, strip_256, 0.03);
+  // Unscaled (the 256-px edge limit at 512 px) the wider gaps would not be bridged.
+  const auto [or_512_unscaled, unused] = run(512, 24);
+  EXPECT_LT(or_512_unscaled, 0.5 * or_256);
 }
 
 TEST(PanoDarsDensifier, OptionsAndModelErrors) {

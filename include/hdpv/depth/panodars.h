@@ -27,11 +27,14 @@
 
 namespace hdpv::depth {
 
-// Config section "depth.densifier.panodars".
+// Config section "depth.densifier.panodars". The *_px options and net_scale
+// are for a 1024-px-wide panorama and scale with the width (a 2000-px
+// panorama gets twice the pixels and half the net_scale: the same angles, and
+// the network sees the px/deg it was trained at).
 struct PanoDarsOptions {
   std::string model = "data/models/panodars_net.bin";  // weight file (relative: to the working directory, else to the source tree)
   int stages = 2;                // 1: correction only; 2: PSO refinement, then correction
-  double net_scale = 0.5;        // network pixels per panorama pixel (0.5: 1024-px panorama ~ training px/deg)
+  double net_scale = 0.5;        // network pixels per panorama pixel at 1024 px width (0.5 ~ training px/deg)
   int margin_px = 32;            // panorama rows above/below the sparse depth fed to the network
   int wrap_px = 32;              // panorama columns wrapped across the seam for the network and Q
   double max_edge_px = 24;       // Delaunay triangles with a longer edge are not trusted (not OR_t)
@@ -47,11 +50,11 @@ struct PanoDarsOptions {
   void VisitFields(V& v) {
     v.Field("model", model, "depth network weights (relative: to the working directory, else to the source tree)");
     v.Field("stages", stages, "1 = Delaunay correction, 2 = PSO refinement + correction");
-    v.Field("net_scale", net_scale, "network pixels per panorama pixel");
-    v.Field("margin_px", margin_px, "panorama rows above/below the LiDAR rows given to the network");
-    v.Field("wrap_px", wrap_px, "panorama columns wrapped across the left/right seam");
-    v.Field("max_edge_px", max_edge_px, "longest trusted Delaunay edge (panorama pixels); bounds OR_t");
-    v.Field("site_cell_px", site_cell_px, "one Delaunay site per cell of this many pixels (1 = every return)");
+    v.Field("net_scale", net_scale, "network pixels per panorama pixel (at 1024 px width; scaled)");
+    v.Field("margin_px", margin_px, "panorama rows above/below the LiDAR rows given to the network (at 1024 px width)");
+    v.Field("wrap_px", wrap_px, "panorama columns wrapped across the left/right seam (at 1024 px width)");
+    v.Field("max_edge_px", max_edge_px, "longest trusted Delaunay edge (pixels at 1024 px width); bounds OR_t");
+    v.Field("site_cell_px", site_cell_px, "one Delaunay site per cell of this many pixels at 1024 px width (1 = every return)");
     v.Field("max_relative_spread", max_relative_spread,
             "(max-min)/min of a triangle's LiDAR ranges above which the network picks the vertex; 0 = off");
     v.Field("holdout_every", holdout_every, "PSO loss: hold out every k-th LiDAR return");
