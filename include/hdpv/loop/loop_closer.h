@@ -102,7 +102,10 @@ struct LoopClosingOptions {
   double projection_radius_px = 15;     // first window (px at 1024 width, octave 0); the second is a third
   int projection_max_hamming = 50;
   double projection_ratio = 0.8;
-  int min_pose_inliers = 80;
+  // 70: over the 9 runs of docs/results.md every place > 50 m away reached at
+  // most 42 (1.7x margin), while true revisits stopped at 78 twice (a seqD
+  // opposite-lane and a seqC crossing revisit, both missed at 80).
+  int min_pose_inliers = 70;
   optim::PoseOptimizer::Options pose;
   // Plausibility: the query may move by at most max_correction_m +
   // max_correction_fraction * (path length from the candidate to the query);
