@@ -2,7 +2,8 @@
 # dataset.path at the "Sequence D" folder, or pass --dataset DIR).
 # The released panoramas are 2000x1000. Tracking radii are given for a
 # 1024-px-wide panorama and scale with the width; the interpolation radius is
-# in pixels of the image, so it is doubled here.
+# in pixels of the image, so it is doubled here (PanoDARS's pixel options scale
+# with the width by themselves).
 seed: 1
 dataset:
   path: /data/yuto/Sequence D      # edit, or use --dataset
