@@ -20,6 +20,10 @@ const fs::path kWork = HDPV_E2E_WORK_DIR;
 const fs::path kBin = HDPV_BIN_DIR;
 const fs::path kSrc = HDPV_SOURCE_DIR;
 // The CI sequence: thresholds.yaml was set on exactly this.
+// PanoDARS run: its 61 frames measured ATE 0.027 m (session 4); 3x that leaves
+// room for platform differences, not for a broken densifier (interp's
+// whole-run threshold is 0.09 m).
+constexpr double PANODARS_ATE_BOUND = 0.08;
 const char* kSimArgs = "--preset sample --seed 3 --length 130 --width 1024 --height 512 --quiet";
 
 int RunCmd(const std::string& cmd) {
@@ -90,6 +94,24 @@ TEST(SlamE2E, SameConfigAndSeedGiveTheSameTrajectory) {
   const std::string ta = Read(a / "trajectory_tum.txt");
   EXPECT_GT(ta.size(), 1000u);
   EXPECT_EQ(ta, Read(b / "trajectory_tum.txt"));
+}
+
+// PanoDARS end to end (network, PSO over both cores, Delaunay correction) on
+// the first 60 frames: every frame tracked, metric accuracy, and the
+// trajectory repeats exactly (the PSO sweeps run in parallel).
+TEST(SlamE2E, PanoDarsRunsEndToEndDeterministically) {
+  ASSERT_FALSE(Sequence().empty());
+  const fs::path a = kWork / "run_panodars_a", b = kWork / "run_panodars_b";
+  const std::string extra = "--set depth.densifier.method=panodars --set dataset.last_frame=60";
+  ASSERT_EQ(RunCmd(Slam(a, extra)), 0);
+  ASSERT_EQ(RunCmd(Slam(b, extra)), 0);
+  const std::string m = Read(a / "metrics.json");
+  EXPECT_NE(m.find("\"densifier\": \"panodars\""), std::string::npos) << m.substr(0, 400);
+  EXPECT_EQ(JsonNumber(m, "frames_lost"), 0);
+  const double ate = JsonNumber(m, "ate_rmse_m");
+  std::printf("e2e PanoDARS (61 frames): ATE %.4f m  fps %.2f\n", ate, JsonNumber(m, "fps"));
+  EXPECT_LT(ate, PANODARS_ATE_BOUND);
+  EXPECT_EQ(Read(a / "trajectory_tum.txt"), Read(b / "trajectory_tum.txt"));
 }
 
 TEST(SlamE2E, BadInputFailsBeforeWorkAndLeavesNoOutput) {
