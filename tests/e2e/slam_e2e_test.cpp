@@ -20,7 +20,7 @@ const fs::path kWork = HDPV_E2E_WORK_DIR;
 const fs::path kBin = HDPV_BIN_DIR;
 const fs::path kSrc = HDPV_SOURCE_DIR;
 // The CI sequence: thresholds.yaml was set on exactly this.
-// PanoDARS run: its 61 frames measured ATE 0.027 m (session 4); 3x that leaves
+// PanoDARS run: its 61 frames measured ATE 0.035 m (session 4, clean clone); 2x that leaves
 // room for platform differences, not for a broken densifier (interp's
 // whole-run threshold is 0.09 m).
 constexpr double PANODARS_ATE_BOUND = 0.08;
