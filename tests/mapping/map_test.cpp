@@ -29,7 +29,9 @@ TEST(Map, LinkedMapIsConsistentAndCovisibilityWeightsAreSharedCounts) {
     ASSERT_EQ(cov.size(), expected.size());
     for (size_t k = 0; k < cov.size(); ++k) {
       EXPECT_EQ(cov[k].second, expected[cov[k].first]);
-      if (k > 0) EXPECT_GE(cov[k - 1].second, cov[k].second);
+      if (k > 0) {
+        EXPECT_GE(cov[k - 1].second, cov[k].second);
+      }
     }
   }
   // Parents: the best covisible among earlier keyframes at insertion.

@@ -34,7 +34,7 @@ Scene MakeScene(std::mt19937& rng, const geometry::EquirectCamera& cam) {
     for (int b = 0; b < 32; ++b) lm.descriptor.at<uint8_t>(0, b) = static_cast<uint8_t>(byte(rng));
     s.descriptors.push_back(lm.descriptor.clone());
     s.ids.push_back(s.map.AddLandmark(lm));
-    Eigen::Vector2d uv;
+    Eigen::Vector2d uv = Eigen::Vector2d::Zero();
     cam.Project(p, &uv);
     cv::KeyPoint k;
     k.pt = cv::Point2f(uv.x() - 0.5f, uv.y() - 0.5f);
