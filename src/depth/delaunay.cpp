@@ -3,6 +3,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -18,6 +19,15 @@ uint64_t Key(float x, float y) {
   std::memcpy(&a, &x, 4);
   std::memcpy(&b, &y, 4);
   return (static_cast<uint64_t>(a) << 32) | b;
+}
+
+// Barycentric weights of pixel (x, y) in triangle (a, b, c) with den = its
+// doubled signed area: the rasteriser's acceptance test and every later
+// lookup use this one formula, so a pixel gets the weights it was accepted with.
+std::array<double, 3> BarycentricAt(cv::Point2f a, cv::Point2f b, cv::Point2f c, double den, int x, int y) {
+  const double w0 = (double(b.y - c.y) * (x - c.x) + double(c.x - b.x) * (y - c.y)) / den;
+  const double w1 = (double(c.y - a.y) * (x - c.x) + double(a.x - c.x) * (y - c.y)) / den;
+  return {w0, w1, 1.0 - w0 - w1};
 }
 
 }  // namespace
@@ -78,10 +88,8 @@ DelaunayInterpolator::DelaunayInterpolator(const std::vector<cv::Point2f>& sites
     const double eps = 1e-7;
     for (int y = y0; y <= y1; ++y) {
       for (int x = x0; x <= x1; ++x) {
-        const double w0 = (double(b.y - c.y) * (x - c.x) + double(c.x - b.x) * (y - c.y)) / den;
-        const double w1 = (double(c.y - a.y) * (x - c.x) + double(a.x - c.x) * (y - c.y)) / den;
-        const double w2 = 1.0 - w0 - w1;
-        if (w0 < -eps || w1 < -eps || w2 < -eps) continue;
+        const std::array<double, 3> w = BarycentricAt(a, b, c, den, x, y);
+        if (w[0] < -eps || w[1] < -eps || w[2] < -eps) continue;
         pixel_triangle_[static_cast<size_t>(y) * size_.width + x] = id;
       }
     }
@@ -89,16 +97,12 @@ DelaunayInterpolator::DelaunayInterpolator(const std::vector<cv::Point2f>& sites
 }
 
 Barycentric DelaunayInterpolator::Weights(int triangle, int x, int y) const {
-  // The rasteriser's formula, so a pixel gets exactly the weights it was accepted with.
   const std::array<int, 3>& tri = triangles_[static_cast<size_t>(triangle)];
-  const cv::Point2f a = sites_[tri[0]], b = sites_[tri[1]], c = sites_[tri[2]];
-  const double den = den_[static_cast<size_t>(triangle)];
-  const double w0 = (double(b.y - c.y) * (x - c.x) + double(c.x - b.x) * (y - c.y)) / den;
-  const double w1 = (double(c.y - a.y) * (x - c.x) + double(a.x - c.x) * (y - c.y)) / den;
-  const double w2 = 1.0 - w0 - w1;
+  const std::array<double, 3> w =
+      BarycentricAt(sites_[tri[0]], sites_[tri[1]], sites_[tri[2]], den_[static_cast<size_t>(triangle)], x, y);
   Barycentric bw;
   bw.site = tri;
-  bw.weight = {static_cast<float>(w0), static_cast<float>(w1), static_cast<float>(w2)};
+  bw.weight = {static_cast<float>(w[0]), static_cast<float>(w[1]), static_cast<float>(w[2])};
   return bw;
 }
 

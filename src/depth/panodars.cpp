@@ -244,7 +244,7 @@ PanoDarsResult PanoDarsDensifier::Run(const cv::Mat& image_bgr, const SparseDept
   res.depth.range = cv::Mat(size, CV_32F, cv::Scalar(0));
   res.depth.or_mask = cv::Mat(size, CV_8U, cv::Scalar(0));
   res.network = res.depth.range.clone();
-  res.stage1 = res.depth.range.clone();
+  if (intermediates || options_.stages == 1) res.stage1 = res.depth.range.clone();  // else empty (see Run)
   if (sparse.samples.size() < 3) return res;
 
   // --- the network on the strip around the LiDAR rows
@@ -279,9 +279,7 @@ PanoDarsResult PanoDarsDensifier::Run(const cv::Mat& image_bgr, const SparseDept
   cv::Mat or_mask;
   if (options_.stages == 1 || intermediates) {
     res.stage1 = CorrectWithDelaunay(res.network, sparse, max_edge, wrap_px, &or_mask, options_.max_relative_spread);
-  } else {
-    res.stage1.release();  // stage 2 replaces it; computing it would cost a Delaunay correction
-  }
+  }  // else stage 2 replaces it; computing it would cost a Delaunay correction
   const auto t2 = Clock::now();
   res.timings.stage1_ms = Ms(t1, t2);
   cv::Mat final_depth = res.stage1, final_network = res.network;
