@@ -21,6 +21,7 @@ void FeatureExtractorOptions::Check() const {
               "must be in [1, fast_threshold]");
   CheckOption(grid_cols >= 1 && grid_cols <= 1024, "grid_cols", "must be in [1, 1024]");
   CheckOption(grid_rows >= 1 && grid_rows <= 1024, "grid_rows", "must be in [1, 1024]");
+  core::CheckSection("sky", sky);
   CheckOption(oversample >= 1.0 && oversample <= 20.0, "oversample", "must be in [1, 20]");
   CheckOption(mask_top_fraction >= 0 && mask_top_fraction < 1, "mask_top_fraction", "must be in [0, 1)");
   CheckOption(mask_bottom_fraction >= 0 && mask_top_fraction + mask_bottom_fraction < 1,
@@ -68,6 +69,16 @@ struct Level {
   cv::Mat padded;  // CV_8U, kPad extra columns each side
   float scale = 1;
   int w = 0, h = 0;
+  double sx = 1, sy = 1;             // level-0 pixels per level pixel, exactly (w0 / w, h0 / h)
+  // Level pixel centre -> level-0 OpenCV image coordinates. cv::resize aligns
+  // pixel centres, so a level pixel's centre x + 0.5 (continuous) is at
+  // (x + 0.5) * sx in level 0, whose pixel centres sit at integers - 0.5. The
+  // plain x * scale is off by 0.5 (scale - 1) plus the rounding of the level
+  // size: up to 1.3 px at level 7, a bias that changed with the level a
+  // landmark was seen at and so with the distance to it.
+  cv::Point2f ToImage(int x, int y) const {
+    return {static_cast<float>((x + 0.5) * sx - 0.5), static_cast<float>((y + 0.5) * sy - 0.5)};
+  }
   int y_lo = 0, y_hi = 0;            // rows that may hold corners, [y_lo, y_hi)
   std::vector<Corner> corners;       // all FAST corners in the usable area
   std::vector<Corner> kept;          // after the per-cell cut, with Harris responses
@@ -174,6 +185,11 @@ FrameFeatures FeatureExtractor::Extract(const cv::Mat& image) const {
     gray = image;
   }
   const cv::Mat mask = Mask(w, h);
+  // Distance to the sky: a corner at level l must be further than
+  // margin * scale^l (level-0 px) from it.
+  cv::Mat sky_dist;
+  if (o.sky.enabled && o.sky.margin_px > 0 && image.type() == CV_8UC3) sky_dist = SkyDistance(SkyMask(image, o.sky));
+  const double sky_margin = o.sky.margin_px * w / 1024.0;
 
   // Rows holding any usable pixel bound the detection at every level.
   int mask_lo = h, mask_hi = 0;
@@ -203,6 +219,8 @@ FrameFeatures FeatureExtractor::Extract(const cv::Mat& image) const {
     lv.padded = level_bufs[l];
     lv.w = cur.cols;
     lv.h = cur.rows;
+    lv.sx = static_cast<double>(w) / lv.w;
+    lv.sy = static_cast<double>(h) / lv.h;
     prev = lv.padded.colRange(kPad, kPad + lv.w);
     const int lo = static_cast<int>(std::floor(mask_lo / lv.scale)) - 1;
     const int hi = static_cast<int>(std::ceil(mask_hi / lv.scale)) + 1;
@@ -234,12 +252,14 @@ FrameFeatures FeatureExtractor::Extract(const cv::Mat& image) const {
     for (const auto& kp : kps) {
       const int x = static_cast<int>(kp.pt.x) + roi.x - kPad, y = static_cast<int>(kp.pt.y) + roi.y;
       if (!r.contains(cv::Point(x, y))) continue;
-      const float x0 = x * lv.scale, y0 = y * lv.scale;
+      const cv::Point2f p0 = lv.ToImage(x, y);
+      const float x0 = p0.x, y0 = p0.y;
       const int cell = cell_of(x0, y0);
       if (!keep(cell)) continue;
       const int mx = std::min(w - 1, static_cast<int>(x0 + 0.5f));
       const int my = std::min(h - 1, static_cast<int>(y0 + 0.5f));
       if (!mask.at<std::uint8_t>(my, mx)) continue;
+      if (!sky_dist.empty() && sky_dist.at<float>(my, mx) <= sky_margin * lv.scale) continue;
       out->push_back({x, y, cell, kp.response, 0.f});
     }
   };
@@ -328,8 +348,10 @@ FrameFeatures FeatureExtractor::Extract(const cv::Mat& image) const {
   std::vector<std::vector<cv::KeyPoint>> per_cell(static_cast<size_t>(n_cells));
   for (int l = 0; l < n_levels; ++l)
     for (const Corner& c : levels[l].kept) {
-      const float s = levels[l].scale;
-      per_cell[static_cast<size_t>(c.cell)].emplace_back(c.x * s, c.y * s, kEdge * s, -1.f, c.harris, l);
+      const Level& lv = levels[l];
+      // class_id carries the level pixel to the descriptor pass; reset there.
+      per_cell[static_cast<size_t>(c.cell)].emplace_back(lv.ToImage(c.x, c.y), kEdge * lv.scale, -1.f, c.harris, l,
+                                                         c.y * lv.w + c.x);
     }
   size_t max_len = 0;
   for (auto& v : per_cell) {
@@ -362,7 +384,7 @@ FrameFeatures FeatureExtractor::Extract(const cv::Mat& image) const {
     kps.reserve(idx.size());
     for (int i : idx) {
       cv::KeyPoint& kp = chosen[static_cast<size_t>(i)];
-      const int x = cvRound(kp.pt.x / lv.scale), y = cvRound(kp.pt.y / lv.scale);
+      const int x = kp.class_id % lv.w, y = kp.class_id / lv.w;
       kp.angle = Orientation(lv, x, y);
       kps.emplace_back(static_cast<float>(x + kPad), static_cast<float>(y), static_cast<float>(kEdge),
                        kp.angle, kp.response, 0);
@@ -374,11 +396,12 @@ FrameFeatures FeatureExtractor::Extract(const cv::Mat& image) const {
     HDPV_CHECK(desc.rows == static_cast<int>(idx.size()),
                "ORB returned " << desc.rows << " descriptors for " << idx.size() << " keypoints at level " << l);
     for (size_t j = 0; j < idx.size(); ++j) {
-      HDPV_CHECK(kps[j].pt.x == cvRound(chosen[static_cast<size_t>(idx[j])].pt.x / lv.scale) + kPad,
+      HDPV_CHECK(kps[j].pt.x == chosen[static_cast<size_t>(idx[j])].class_id % lv.w + kPad,
                  "ORB reordered the keypoints");
       desc.row(static_cast<int>(j)).copyTo(out.descriptors.row(idx[j]));
     }
   });
+  for (auto& kp : chosen) kp.class_id = -1;
   out.keypoints = std::move(chosen);
   out.uv.reserve(out.keypoints.size());
   out.bearings.reserve(out.keypoints.size());

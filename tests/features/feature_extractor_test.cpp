@@ -143,6 +143,37 @@ TEST(FeatureExtractor, SeamCornersAreDescribedFromTheWrappedImage) {
   EXPECT_GE(found, seam * 8 / 10);
 }
 
+TEST(FeatureExtractor, KeypointsOfEveryLevelAreWhereTheirCornersAre) {
+  // A bright square centred on the image: the image and every pyramid level
+  // (cv::resize aligns pixel centres) are symmetric under a half turn about
+  // the centre, so the corners found at a level average to the centre. A
+  // level pixel mapped to level 0 as x * scale (instead of its centre) is off
+  // by 0.5 (scale - 1) px: 0.36 px at level 3, 1.3 px at level 7.
+  cv::Mat img(512, 1024, CV_8U, cv::Scalar(40));
+  img(cv::Rect(432, 176, 160, 160)).setTo(220);
+  const double cx = 511.5, cy = 255.5;  // OpenCV image coordinates of the centre
+  FeatureExtractorOptions o;
+  o.mask_top_fraction = 0;
+  o.mask_bottom_fraction = 0;
+  const FrameFeatures f = FeatureExtractor(o).Extract(img);
+  std::vector<Eigen::Vector2d> sum(8, Eigen::Vector2d::Zero());
+  std::vector<int> n(8, 0);
+  for (const auto& kp : f.keypoints) {
+    ASSERT_LT(std::abs(std::abs(kp.pt.x - cx) - 80), 3 * std::pow(1.2, kp.octave)) << kp.pt.x << " octave " << kp.octave;
+    sum[kp.octave] += Eigen::Vector2d(kp.pt.x, kp.pt.y);
+    ++n[kp.octave];
+  }
+  int levels = 0;
+  for (int l = 0; l < 8; ++l) {
+    if (n[l] < 4) continue;
+    ++levels;
+    const Eigen::Vector2d mean = sum[l] / n[l];
+    EXPECT_NEAR(mean.x(), cx, 0.1 * std::pow(1.2, l)) << "level " << l << " (" << n[l] << " corners)";
+    EXPECT_NEAR(mean.y(), cy, 0.1 * std::pow(1.2, l)) << "level " << l << " (" << n[l] << " corners)";
+  }
+  EXPECT_GE(levels, 6);
+}
+
 TEST(FeatureExtractor, ParallelAndSerialAgree) {
   cv::Mat img = TexturedImage(512, 256, 7);
   img.colRange(256, 512).convertTo(img.colRange(256, 512), -1, 0.125, 100);  // weak cells too

@@ -12,6 +12,8 @@
 // top mask_top_fraction of rows (sky), the bottom mask_bottom_fraction
 // (vehicle body), and zero pixels of an optional mask PNG (resized to the
 // frame with nearest neighbour); a corner is tested at its level-0 pixel.
+// Also masked (sky.enabled): corners closer to the sky than sky.margin_px *
+// scale^level (sky_mask.h), because skyline corners are not scene points.
 //
 // Detection and spreading (ORB-SLAM-like, one detection pass): cv::FAST
 // (9/16, non-max suppression) runs once per level at min_fast_threshold.
@@ -41,6 +43,7 @@
 #include <vector>
 
 #include "hdpv/core/config.h"
+#include "hdpv/features/sky_mask.h"
 #include "hdpv/geometry/equirect_camera.h"
 
 namespace hdpv::features {
@@ -60,6 +63,7 @@ struct FeatureExtractorOptions {
   std::string mask_path;           // optional PNG, non-zero = usable; empty = none
   bool wrap_seam = true;           // detect across the left/right seam
   bool parallel = true;            // pyramid levels in parallel (cv::parallel_for_); same result either way
+  SkyMaskOptions sky;              // no corners near the sky (sky_mask.h)
 
   template <class V>
   void VisitFields(V& v) {
@@ -76,6 +80,7 @@ struct FeatureExtractorOptions {
     v.Field("mask_path", mask_path, "optional mask PNG (non-zero = usable); empty = none");
     v.Field("wrap_seam", wrap_seam, "detect and describe across the left/right seam");
     v.Field("parallel", parallel, "process pyramid levels in parallel (identical results)");
+    v.Section("sky", sky);
   }
   void Check() const;
 };
