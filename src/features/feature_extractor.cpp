@@ -188,8 +188,9 @@ FrameFeatures FeatureExtractor::Extract(const cv::Mat& image) const {
   // Distance to the sky: a corner at level l must be further than
   // margin * scale^l (level-0 px) from it.
   cv::Mat sky_dist;
-  if (o.sky.enabled && o.sky.margin_px > 0 && image.type() == CV_8UC3) sky_dist = SkyDistance(SkyMask(image, o.sky));
   const double sky_margin = o.sky.margin_px * w / 1024.0;
+  if (o.sky.enabled && o.sky.margin_px > 0 && image.type() == CV_8UC3)
+    sky_dist = SkyDistance(SkyMask(image, o.sky), sky_margin * std::pow(o.scale_factor, n_levels - 1));
 
   // Rows holding any usable pixel bound the detection at every level.
   int mask_lo = h, mask_hi = 0;

@@ -77,17 +77,23 @@ cv::Mat SkyMask(const cv::Mat& image, const SkyMaskOptions& o) {
   return sky;
 }
 
-cv::Mat SkyDistance(const cv::Mat& sky) {
+cv::Mat SkyDistance(const cv::Mat& sky, double max_distance) {
   HDPV_CHECK(sky.type() == CV_8U && !sky.empty(), "sky mask must be CV_8U");
-  if (cv::countNonZero(sky) == 0)
-    return cv::Mat(sky.size(), CV_32F, cv::Scalar(std::numeric_limits<float>::infinity()));
-  // Wrapped columns on both sides so that distances cross u = 0 == W.
-  const int pad = std::min(sky.cols, 64);
+  cv::Mat out(sky.size(), CV_32F, cv::Scalar(std::numeric_limits<float>::infinity()));
+  int last = -1;  // lowest row with sky
+  for (int r = sky.rows - 1; r >= 0 && last < 0; --r)
+    if (cv::countNonZero(sky.row(r)) > 0) last = r;
+  if (last < 0) return out;
+  // Only the rows that can lie within max_distance of the sky, and wrapped
+  // columns on both sides so that distances cross u = 0 == W.
+  const int rows = std::min(sky.rows, last + 2 + static_cast<int>(std::ceil(std::max(0.0, max_distance))));
+  const int pad = std::min(sky.cols, 1 + static_cast<int>(std::ceil(std::max(0.0, max_distance))));
   cv::Mat padded, dist;
-  cv::copyMakeBorder(sky, padded, 0, 0, pad, pad, cv::BORDER_WRAP);
+  cv::copyMakeBorder(sky.rowRange(0, rows), padded, 0, 0, pad, pad, cv::BORDER_WRAP);
   const cv::Mat not_sky = padded == 0;
   cv::distanceTransform(not_sky, dist, cv::DIST_L2, cv::DIST_MASK_PRECISE);
-  return dist.colRange(pad, pad + sky.cols).clone();
+  dist.colRange(pad, pad + sky.cols).copyTo(out.rowRange(0, rows));
+  return out;
 }
 
 }  // namespace hdpv::features

@@ -56,12 +56,18 @@ TEST(SkyMask, GreyImageHasNoSky) {
 TEST(SkyDistance, CrossesTheSeam) {
   cv::Mat sky(64, 128, CV_8U, cv::Scalar(0));
   sky.col(0).setTo(255);
-  const cv::Mat d = SkyDistance(sky);
+  const cv::Mat d = SkyDistance(sky, 100);
   EXPECT_FLOAT_EQ(d.at<float>(10, 0), 0.f);
   EXPECT_NEAR(d.at<float>(10, 127), 1.f, 1e-3);
   EXPECT_NEAR(d.at<float>(10, 5), 5.f, 1e-3);
   EXPECT_NEAR(d.at<float>(10, 120), 8.f, 1e-3);
-  const cv::Mat none = SkyDistance(cv::Mat(8, 8, CV_8U, cv::Scalar(0)));
+  // Limited: exact up to the limit, +inf beyond (rows far below the sky).
+  cv::Mat low(64, 128, CV_8U, cv::Scalar(0));
+  low.row(0).setTo(255);
+  const cv::Mat dl = SkyDistance(low, 10);
+  EXPECT_NEAR(dl.at<float>(10, 50), 10.f, 1e-3);
+  EXPECT_TRUE(std::isinf(dl.at<float>(40, 50)));
+  const cv::Mat none = SkyDistance(cv::Mat(8, 8, CV_8U, cv::Scalar(0)), 100);
   EXPECT_TRUE(std::isinf(none.at<float>(3, 3)));
 }
 
@@ -72,7 +78,7 @@ TEST(FeatureExtractor, NoCornersNearTheSky) {
   FeatureExtractorOptions off = on;
   off.sky.enabled = false;
   const FrameFeatures a = FeatureExtractor(on).Extract(img), b = FeatureExtractor(off).Extract(img);
-  const cv::Mat dist = SkyDistance(SkyMask(img, on.sky));
+  const cv::Mat dist = SkyDistance(SkyMask(img, on.sky), 100);
   auto near_sky = [&](const FrameFeatures& f) {
     int n = 0;
     for (size_t i = 0; i < f.size(); ++i) {

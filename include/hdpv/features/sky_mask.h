@@ -54,7 +54,8 @@ struct SkyMaskOptions {
 cv::Mat SkyMask(const cv::Mat& image, const SkyMaskOptions& options);
 
 // CV_32F, the mask's size: distance (px) of every pixel to the nearest sky
-// pixel, across the left/right seam; +inf everywhere when there is no sky.
-cv::Mat SkyDistance(const cv::Mat& sky);
+// pixel, across the left/right seam; exact up to max_distance, +inf where it
+// is larger than that (and everywhere when there is no sky).
+cv::Mat SkyDistance(const cv::Mat& sky, double max_distance);
 
 }  // namespace hdpv::features
