@@ -47,6 +47,19 @@ TEST(SkyMask, FindsTheSkyAndNotTheBuildingOrABlueCar) {
   EXPECT_EQ(cv::countNonZero(sky(cv::Rect(302, 152, 196, 104))), 0);
 }
 
+TEST(SkyMask, ReflectionsOnlyWhenNotConnected) {
+  // A window in the facade reflecting the blue sky: not connected to the sky.
+  cv::Mat img = StreetScene();
+  img(cv::Rect(350, 180, 30, 20)).setTo(cv::Scalar(200, 150, 110));
+  SkyMaskOptions o;
+  EXPECT_EQ(SkyMask(img, o).at<std::uint8_t>(190, 365), 0);
+  o.connected = false;
+  const cv::Mat loose = SkyMask(img, o);
+  EXPECT_EQ(loose.at<std::uint8_t>(190, 365), 255);
+  EXPECT_EQ(loose.at<std::uint8_t>(330, 650), 0);  // below the horizon: never sky
+  EXPECT_EQ(loose.at<std::uint8_t>(200, 400), 0);  // the textured facade
+}
+
 TEST(SkyMask, GreyImageHasNoSky) {
   cv::Mat grey;
   cv::cvtColor(testing::TexturedImage(512, 256, 1), grey, cv::COLOR_BGR2GRAY);
