@@ -1,6 +1,7 @@
 #include "hdpv/eval/loop_eval.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <iomanip>
 #include <limits>
@@ -67,40 +68,50 @@ LoopEvalResult EvaluateLoops(const std::vector<geometry::Rigid3d>& gt, const std
   std::vector<double> path(n, 0.0);
   for (int i = 1; i < n; ++i) path[i] = path[i - 1] + (gt[i].translation - gt[i - 1].translation).norm();
 
-  // place[i]: the nearest earlier frame (path gap respected) within the radius, or -1.
-  std::vector<int> place(n, -1);
-  const double r2 = options.revisit_radius_m * options.revisit_radius_m;
-  for (int i = 0; i < n; ++i) {
-    double best = std::numeric_limits<double>::max();
-    for (int j = 0; j < i && path[i] - path[j] >= options.min_path_gap_m; ++j) {
-      const double d2 = (gt[i].translation - gt[j].translation).squaredNorm();
-      if (d2 <= r2 && d2 < best) best = d2, place[i] = j;
-    }
-  }
-
-  // Per revisiting frame: how it relates to its place.
-  auto kind_of = [&](int f) {
-    const double dh = HeadingDifferenceDeg(gt[f], gt[place[f]]);
+  auto kind_between = [&](int f, int p) {
+    const double dh = HeadingDifferenceDeg(gt[f], gt[p]);
     return dh <= options.same_max_deg ? RevisitKind::kSame
            : dh >= options.opposite_min_deg ? RevisitKind::kOpposite
                                             : RevisitKind::kCrossing;
   };
+  // place[i]: the nearest earlier frame (path gap respected) within the
+  // radius, or -1; place_of[k][i]: the nearest one of kind k.
+  std::vector<int> place(n, -1);
+  std::array<std::vector<int>, 3> place_of;
+  for (auto& v : place_of) v.assign(n, -1);
+  const double r2 = options.revisit_radius_m * options.revisit_radius_m;
+  for (int i = 0; i < n; ++i) {
+    double best = std::numeric_limits<double>::max();
+    std::array<double, 3> best_of;
+    best_of.fill(std::numeric_limits<double>::max());
+    for (int j = 0; j < i && path[i] - path[j] >= options.min_path_gap_m; ++j) {
+      const double d2 = (gt[i].translation - gt[j].translation).squaredNorm();
+      if (d2 > r2) continue;
+      if (d2 < best) best = d2, place[i] = j;
+      const int k = static_cast<int>(kind_between(i, j));
+      if (d2 < best_of[k]) best_of[k] = d2, place_of[k][i] = j;
+    }
+  }
+
   LoopEvalResult result;
   for (int i = 0; i < n;) {
     if (place[i] < 0) {
       ++i;
       continue;
     }
-    // An event: revisiting frames of one kind, interrupted by at most
-    // max_gap_frames (a change of kind, e.g. turning back, starts a new one).
+    // An event: frames revisiting places of one kind, interrupted by at most
+    // max_gap_frames. A frame whose nearest place is of another kind but that
+    // still lies within the radius of this kind's pass continues the event:
+    // driving back along a street through an intersection crossed earlier is
+    // one revisit, not two. Turning back (no place of this kind any more)
+    // ends it.
     RevisitEvent e;
     e.first_frame = e.last_frame = i;
     e.place_frame = place[i];
-    e.kind = kind_of(i);
+    e.kind = kind_between(i, place[i]);
+    const std::vector<int>& same_kind = place_of[static_cast<int>(e.kind)];
     for (int k = i + 1; k < n && k - e.last_frame <= options.max_gap_frames + 1; ++k) {
-      if (place[k] < 0) continue;
-      if (kind_of(k) != e.kind) break;
-      e.last_frame = k;
+      if (same_kind[k] >= 0) e.last_frame = k;
     }
     e.length_m = path[e.last_frame] - path[e.first_frame];
     if (e.length_m >= options.min_event_m) result.events.push_back(e);

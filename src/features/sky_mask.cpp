@@ -42,11 +42,12 @@ cv::Mat SkyMask(const cv::Mat& image, const SkyMaskOptions& o) {
       const int lo = std::min({b, g, red}), hi = std::max({b, g, red});
       const bool blue = b >= red + o.blue_margin && b >= g;
       const bool grey_bright = lo >= o.bright_min && hi - lo <= o.grey_spread && b >= red;  // not warm
-      if ((blue || grey_bright) && px[x] * px[x] + py[x] * py[x] <= max_g2) c[x] = 255;
+      // 255: blue, 254: bright grey (both foreground for the components).
+      if ((blue || grey_bright) && px[x] * px[x] + py[x] * py[x] <= max_g2) c[x] = blue ? 255 : 254;
     }
   }
   if (!o.connected) {
-    cand.copyTo(sky.rowRange(0, h));
+    cv::Mat(cand != 0).copyTo(sky.rowRange(0, h));
     return sky;
   }
   cv::Mat labels;
@@ -71,8 +72,10 @@ cv::Mat SkyMask(const cv::Mat& image, const SkyMaskOptions& o) {
   }
   for (int r = 0; r < h; ++r) {
     const int* l = labels.ptr<int>(r);
+    const std::uint8_t* c = cand.ptr<std::uint8_t>(r);
     std::uint8_t* s = sky.ptr<std::uint8_t>(r);
-    for (int x = 0; x < image.cols; ++x) s[x] = seeded[static_cast<size_t>(l[x])] ? 255 : 0;
+    for (int x = 0; x < image.cols; ++x)
+      s[x] = seeded[static_cast<size_t>(l[x])] || (o.blue_patches && c[x] == 255) ? 255 : 0;
   }
   return sky;
 }

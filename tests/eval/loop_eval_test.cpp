@@ -89,6 +89,41 @@ TEST(LoopEval, NoRevisitOnAStraightRoad) {
   EXPECT_TRUE(EvaluateLoops(stop, {}, LoopEvalOptions{}).events.empty());
 }
 
+// A street driven east, crossed at x = 50 by a later southbound street, then
+// driven back west in the opposite lane (1.8 m off) through that crossing:
+// one opposite revisit from x ~ 95 to 0, though the southbound street is the
+// nearest earlier pass around x = 50 (seqD and seqD21 have this layout).
+TEST(LoopEval, OppositeRevisitThroughAnIntersectionIsOneEvent) {
+  std::vector<geometry::Rigid3d> gt;
+  auto drive = [&](Eigen::Vector2d from, Eigen::Vector2d to) {
+    const Eigen::Vector2d d = to - from;
+    const int steps = static_cast<int>(std::lround(d.norm()));
+    for (int i = 0; i < steps; ++i) {
+      const Eigen::Vector2d p = from + d * (static_cast<double>(i) / steps);
+      gt.push_back(Pose(p.x(), p.y(), std::atan2(d.y(), d.x())));
+    }
+  };
+  drive({0, 0}, {100, 0});       // the street, eastbound
+  drive({100, 0}, {100, 50});
+  drive({100, 50}, {50, 50});
+  drive({50, 50}, {50, -50});    // southbound across it at x = 50: a crossing revisit
+  drive({50, -50}, {200, -50});
+  drive({200, -50}, {200, 1.8});
+  const int back = static_cast<int>(gt.size());
+  drive({200, 1.8}, {0, 1.8});   // back west along the street
+  const LoopEvalResult r = EvaluateLoops(gt, {}, LoopEvalOptions{});
+  ASSERT_EQ(r.Events(RevisitKind::kOpposite), 1);
+  for (const RevisitEvent& e : r.events) {
+    if (e.kind != RevisitKind::kOpposite) continue;
+    EXPECT_LE(gt[e.first_frame].translation.x(), 100.0);
+    EXPECT_GE(gt[e.first_frame].translation.x(), 90.0);
+    EXPECT_EQ(e.last_frame, static_cast<int>(gt.size()) - 1);
+    EXPECT_GT(e.first_frame, back);
+  }
+  // The southbound pass across the street is a crossing event of its own.
+  EXPECT_GE(r.Events(RevisitKind::kCrossing), 1);
+}
+
 TEST(LoopEval, BadInput) {
   LoopEvalOptions o;
   o.revisit_radius_m = 0;

@@ -60,6 +60,23 @@ TEST(SkyMask, ReflectionsOnlyWhenNotConnected) {
   EXPECT_EQ(loose.at<std::uint8_t>(200, 400), 0);  // the textured facade
 }
 
+TEST(SkyMask, BluePatchesAddBlueReflectionsNotPaleWalls) {
+  // A window reflecting the blue sky and a pale grey panel, both in the
+  // facade and not connected to the sky.
+  cv::Mat img = StreetScene();
+  img(cv::Rect(350, 180, 30, 20)).setTo(cv::Scalar(200, 150, 110));
+  img(cv::Rect(420, 180, 30, 20)).setTo(cv::Scalar(205, 210, 200));
+  SkyMaskOptions o;
+  o.blue_patches = true;
+  const cv::Mat sky = SkyMask(img, o);
+  EXPECT_EQ(sky.at<std::uint8_t>(190, 365), 255);  // the blue reflection
+  EXPECT_EQ(sky.at<std::uint8_t>(190, 435), 0);    // the pale panel
+  EXPECT_EQ(sky.at<std::uint8_t>(330, 650), 0);    // the blue car: below the horizon
+  EXPECT_EQ(sky.at<std::uint8_t>(90, 750), 255);   // the connected sky is still sky
+  o.connected = false;                             // the pale panel only when not connected
+  EXPECT_EQ(SkyMask(img, o).at<std::uint8_t>(190, 435), 255);
+}
+
 TEST(SkyMask, GreyImageHasNoSky) {
   cv::Mat grey;
   cv::cvtColor(testing::TexturedImage(512, 256, 1), grey, cv::COLOR_BGR2GRAY);

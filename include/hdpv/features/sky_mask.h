@@ -17,7 +17,9 @@
 // levels) and connected to the top seed_fraction of the rows through such
 // pixels. Large smooth sky-coloured surfaces connected to the sky (a glass
 // facade reflecting it) may be included: their features reflect the sky
-// and move with it too.
+// and move with it too. blue_patches adds the blue smooth patches above the
+// horizon that do not touch the sky (windows reflecting blue sky); bright grey
+// ones are left out, as a pale wall looks the same.
 #include <opencv2/core.hpp>
 #include <vector>
 
@@ -35,6 +37,7 @@ struct SkyMaskOptions {
   double max_gradient = 24.0;   // smooth: Sobel magnitude / 8 (8-bit levels per pixel) <= this
   double seed_fraction = 0.05;  // sky must connect to the top rows of this fraction of the height
   bool connected = true;        // false: every sky-coloured smooth pixel above the horizon (reflections too)
+  bool blue_patches = false;    // with connected: also blue smooth patches anywhere above the horizon
 
   template <class V>
   void VisitFields(V& v) {
@@ -46,6 +49,7 @@ struct SkyMaskOptions {
     v.Field("max_gradient", max_gradient, "sky is smooth: gradient (8-bit levels per px) <= this");
     v.Field("seed_fraction", seed_fraction, "sky connects to the top rows of this fraction of the height");
     v.Field("connected", connected, "sky must connect to the top rows; false: also sky-coloured smooth patches (reflections)");
+    v.Field("blue_patches", blue_patches, "also blue smooth patches not connected to the sky (glass reflecting it)");
   }
   void Check() const;
 };
