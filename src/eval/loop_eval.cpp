@@ -93,25 +93,31 @@ LoopEvalResult EvaluateLoops(const std::vector<geometry::Rigid3d>& gt, const std
     }
   }
 
+  // A frame's kind: along a street driven before (same, else opposite
+  // direction) when such a pass is within the radius, a crossing only where
+  // none is. An intersection crossed earlier does not cut a revisit of the
+  // street in two, though the crossing pass is the nearer there.
+  auto kind_of = [&](int f) {
+    for (RevisitKind k : {RevisitKind::kSame, RevisitKind::kOpposite})
+      if (place_of[static_cast<int>(k)][f] >= 0) return k;
+    return RevisitKind::kCrossing;
+  };
   LoopEvalResult result;
   for (int i = 0; i < n;) {
     if (place[i] < 0) {
       ++i;
       continue;
     }
-    // An event: frames revisiting places of one kind, interrupted by at most
-    // max_gap_frames. A frame whose nearest place is of another kind but that
-    // still lies within the radius of this kind's pass continues the event:
-    // driving back along a street through an intersection crossed earlier is
-    // one revisit, not two. Turning back (no place of this kind any more)
-    // ends it.
+    // An event: revisiting frames of one kind, interrupted by at most
+    // max_gap_frames (a change of kind, e.g. turning back, starts a new one).
     RevisitEvent e;
     e.first_frame = e.last_frame = i;
-    e.place_frame = place[i];
-    e.kind = kind_between(i, place[i]);
-    const std::vector<int>& same_kind = place_of[static_cast<int>(e.kind)];
+    e.kind = kind_of(i);
+    e.place_frame = place_of[static_cast<int>(e.kind)][i];
     for (int k = i + 1; k < n && k - e.last_frame <= options.max_gap_frames + 1; ++k) {
-      if (same_kind[k] >= 0) e.last_frame = k;
+      if (place[k] < 0) continue;
+      if (kind_of(k) != e.kind) break;
+      e.last_frame = k;
     }
     e.length_m = path[e.last_frame] - path[e.first_frame];
     if (e.length_m >= options.min_event_m) result.events.push_back(e);

@@ -32,10 +32,21 @@ LocalBAStats RunLocalBundleAdjustment(Map& map, KeyframeId kf_id, const LocalBAO
   optim::BAProblem problem;
   std::unordered_map<KeyframeId, int> pose_index;
   std::vector<KeyframeId> pose_ids;
+  const bool up_priors = options.use_up_priors && map.UpInWorld().has_value();
+  if (up_priors) problem.up_in_world = *map.UpInWorld();
   auto add_pose = [&](KeyframeId id, bool is_fixed) {
     pose_index[id] = static_cast<int>(problem.poses.size());
     pose_ids.push_back(id);
-    problem.poses.push_back({map.keyframe(id).cam_from_world, is_fixed});
+    const Keyframe& kf = map.keyframe(id);
+    optim::BAPose pose;
+    pose.cam_from_world = kf.cam_from_world;
+    pose.fixed = is_fixed;
+    if (up_priors && kf.up_sigma_rad > 0) {
+      pose.up_in_cam = kf.up_in_cam;
+      pose.up_sigma_rad = kf.up_sigma_rad;
+      ++stats.up_priors;
+    }
+    problem.poses.push_back(pose);
   };
   for (KeyframeId id : window.keyframes) add_pose(id, false);
   for (KeyframeId id : fixed) add_pose(id, true);

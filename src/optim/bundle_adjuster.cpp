@@ -64,6 +64,15 @@ BAResult BundleAdjuster::Solve(BAProblem* problem) const {
     }
   }
 
+  // Up priors of the free poses (a fixed pose has nothing to gain).
+  std::vector<std::unique_ptr<ceres::CostFunction>> up_costs(poses.size());
+  for (size_t i = 0; i < poses.size(); ++i) {
+    const BAPose& bp = problem->poses[i];
+    if (bp.fixed || !(bp.up_sigma_rad > 0)) continue;
+    up_costs[i] = std::make_unique<ceres::AutoDiffCostFunction<UpPriorFunctor, 2, 4>>(
+        new UpPriorFunctor(bp.up_in_cam, problem->up_in_world, bp.up_sigma_rad));
+  }
+
   ceres::HuberLoss bearing_loss(std::sqrt(options_.chi2_threshold));
   ceres::HuberLoss range_loss(std::sqrt(options_.range_chi2_threshold));
   ceres::EigenQuaternionManifold quaternion_manifold;
@@ -110,6 +119,11 @@ BAResult BundleAdjuster::Solve(BAProblem* problem) const {
     if (residuals == 0) {
       delete ordering;
       return false;
+    }
+    for (size_t i = 0; i < poses.size(); ++i) {
+      if (up_costs[i] && pose_added[i]) {
+        p.AddResidualBlock(up_costs[i].get(), robust ? &bearing_loss : nullptr, poses[i].q.coeffs().data());
+      }
     }
     ceres::Solver::Options so;
     so.linear_solver_type = ceres::SPARSE_SCHUR;

@@ -10,7 +10,14 @@ void DepthStageOptions::Check() const {
   CheckSection("densifier", densifier);
 }
 
+void UpPriorOptions::Check() const {
+  core::CheckOption(sigma_deg > 0, "sigma_deg", "must be > 0");
+  core::CheckOption(world_up_keyframes >= 1, "world_up_keyframes", "must be >= 1");
+  CheckSection("vertical", vertical);
+}
+
 void MappingStageOptions::Check() const {
+  CheckSection("up_prior", up_prior);
   CheckSection("points", points);
   CheckSection("local_ba", local_ba);
   CheckSection("landmark_culling", landmark_culling);

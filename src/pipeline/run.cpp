@@ -183,6 +183,8 @@ RunSummary RunSlam(const RunRequest& request) {
        << ",\n  \"map_points\": " << summary.map_points << ",\n  \"landmarks_from_depth\": " << st.landmarks_from_depth
        << ",\n  \"landmarks_triangulated\": " << st.landmarks_triangulated
        << ",\n  \"features_with_depth_fraction\": " << Num(st.sum_or_fraction / n)
+       << ",\n  \"up_prior\": {\"enabled\": " << (options.mapping.up_prior.enabled ? "true" : "false")
+       << ", \"keyframes_measured\": " << st.up_measured << ", \"keyframes_refused\": " << st.up_refused << "}"
        << ",\n  \"depth_association\": {\"enabled\": " << (options.depth_association.enabled ? "true" : "false")
        << ", \"theta_m\": " << Num(options.depth_association.theta_m) << ", \"updated_policy_a\": " << a.updated_policy_a
        << ", \"updated_policy_b\": " << a.updated_policy_b << ", \"beyond_theta\": " << a.beyond_theta
@@ -251,9 +253,9 @@ RunSummary RunSlam(const RunRequest& request) {
     core::WriteFileAtomically(out.File("report.html"), [&](std::ostream& o) { o << html; });
   }
   HDPV_LOG_INFO("keyframe mapping totals (ms): update {:.0f}, depth points {:.0f}, triangulation {:.0f}, "
-                "local BA {:.0f}, culling {:.0f}",
+                "local BA {:.0f}, culling {:.0f}, up direction {:.0f} ({} keyframes measured, {} refused)",
                 st.mapping_ms.update, st.mapping_ms.depth_points, st.mapping_ms.triangulation, st.mapping_ms.local_ba,
-                st.mapping_ms.culling);
+                st.mapping_ms.culling, st.mapping_ms.up, st.up_measured, st.up_refused);
   HDPV_LOG_INFO("done: {} frames, {} lost, {} keyframes, {} map points, {:.1f} s ({:.1f} fps)", summary.frames,
                 st.frames_lost, summary.keyframes, summary.map_points, summary.wall_s, summary.fps);
   core::FlushLogging();

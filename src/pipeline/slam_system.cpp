@@ -1,5 +1,7 @@
 #include "hdpv/pipeline/slam_system.h"
 
+#include <opencv2/imgproc.hpp>
+
 #include "hdpv/core/logging.h"
 #include "hdpv/core/progress.h"
 #include "hdpv/depth/depth_accuracy.h"
@@ -94,9 +96,43 @@ mapping::Keyframe SlamSystem::MakeFrame(const io::Frame& frame, const Vec6& velo
   return kf;
 }
 
-bool SlamSystem::Initialise(mapping::Keyframe frame, FrameRecord* record) {
+void SlamSystem::MeasureUp(const cv::Mat& image, mapping::Keyframe* kf) {
+  const UpPriorOptions& o = options_.mapping.up_prior;
+  if (!o.enabled) return;
+  core::Stopwatch sw;
+  cv::Mat grey;
+  if (image.channels() == 3) {
+    cv::cvtColor(image, grey, cv::COLOR_BGR2GRAY);
+  } else {
+    grey = image;
+  }
+  // The vehicle body moves with the camera: its edges say nothing of the world's up.
+  cv::Mat mask(grey.size(), CV_8U, cv::Scalar(255));
+  const int body = static_cast<int>(std::lround(options_.features.mask_bottom_fraction * grey.rows));
+  if (body > 0) mask.rowRange(grey.rows - body, grey.rows).setTo(0);
+  // Predicted up: the world's up (or the camera's z before any measurement).
+  const Eigen::Vector3d world_up = up_count_ > 0 ? up_sum_.normalized() : kf->WorldFromCam().rotation * Eigen::Vector3d::UnitZ();
+  const Eigen::Vector3d predicted = kf->cam_from_world.rotation * world_up;
+  const features::VerticalEstimate e = features::EstimateVertical(grey, mask, kf->camera, predicted, o.vertical);
+  stats_.mapping_ms.up += sw.ElapsedMs();
+  if (!e.ok) {
+    ++stats_.up_refused;
+    return;
+  }
+  ++stats_.up_measured;
+  kf->up_in_cam = e.up_in_cam;
+  kf->up_sigma_rad = o.sigma_deg * M_PI / 180.0;
+  if (up_count_ < o.world_up_keyframes) {
+    up_sum_ += kf->WorldFromCam().rotation * e.up_in_cam;
+    ++up_count_;
+    map_.SetUpInWorld(up_sum_);
+  }
+}
+
+bool SlamSystem::Initialise(mapping::Keyframe frame, const cv::Mat& image, FrameRecord* record) {
   const size_t with_range = std::count_if(frame.ranges.begin(), frame.ranges.end(), [](double r) { return r > 0; });
   if (static_cast<int>(with_range) < options_.mapping.min_initial_landmarks) return false;
+  MeasureUp(image, &frame);
   const KeyframeId kf = map_.AddKeyframe(std::move(frame));
   const std::vector<LandmarkId> created = mapping::CreateLandmarksFromDepth(map_, kf, options_.mapping.points);
   if (static_cast<int>(created.size()) < options_.mapping.min_initial_landmarks) {
@@ -215,7 +251,7 @@ void SlamSystem::ProcessFrame(const io::Frame& frame, double load_ms) {
 
   core::Stopwatch sw;
   if (!initialised_) {
-    if (!Initialise(std::move(current), &record)) {
+    if (!Initialise(std::move(current), frame.image, &record)) {
       record.state = FrameState::kLost;
       ++stats_.frames_lost;
     }
@@ -246,7 +282,7 @@ void SlamSystem::ProcessFrame(const io::Frame& frame, double load_ms) {
       ++stats_.frames_lost;
       sw.Reset();
       // Initialise marks the new segment's keyframe; the frame stays reported lost.
-      if (!Initialise(std::move(current), &record)) initialised_ = false;
+      if (!Initialise(std::move(current), frame.image, &record)) initialised_ = false;
       record.state = FrameState::kLost;
       times.mapping = sw.ElapsedMs();
     } else {
@@ -267,6 +303,7 @@ void SlamSystem::ProcessFrame(const io::Frame& frame, double load_ms) {
       if (tr.need_keyframe) {
         sw.Reset();
         const KeyframeId kf_before = reference_;
+        MeasureUp(frame.image, &current);
         InsertKeyframe(std::move(current), &record);
         times.mapping = sw.ElapsedMs();
         if (reference_ != kf_before) CloseLoops(reference_, &record, &times);

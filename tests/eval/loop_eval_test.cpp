@@ -91,8 +91,8 @@ TEST(LoopEval, NoRevisitOnAStraightRoad) {
 
 // A street driven east, crossed at x = 50 by a later southbound street, then
 // driven back west in the opposite lane (1.8 m off) through that crossing:
-// one opposite revisit from x ~ 95 to 0, though the southbound street is the
-// nearest earlier pass around x = 50 (seqD and seqD21 have this layout).
+// one opposite revisit to x = 0, though the southbound street is the nearest
+// earlier pass around x = 50 (seqD and seqD21 have this layout).
 TEST(LoopEval, OppositeRevisitThroughAnIntersectionIsOneEvent) {
   std::vector<geometry::Rigid3d> gt;
   auto drive = [&](Eigen::Vector2d from, Eigen::Vector2d to) {
@@ -115,8 +115,9 @@ TEST(LoopEval, OppositeRevisitThroughAnIntersectionIsOneEvent) {
   ASSERT_EQ(r.Events(RevisitKind::kOpposite), 1);
   for (const RevisitEvent& e : r.events) {
     if (e.kind != RevisitKind::kOpposite) continue;
-    EXPECT_LE(gt[e.first_frame].translation.x(), 100.0);
-    EXPECT_GE(gt[e.first_frame].translation.x(), 90.0);
+    // From where the street's end (99, 0) comes within 5 m: x <= 103.7.
+    EXPECT_LE(gt[e.first_frame].translation.x(), 103.7);
+    EXPECT_GE(gt[e.first_frame].translation.x(), 102.0);
     EXPECT_EQ(e.last_frame, static_cast<int>(gt.size()) - 1);
     EXPECT_GT(e.first_frame, back);
   }

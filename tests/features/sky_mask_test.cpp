@@ -47,11 +47,12 @@ TEST(SkyMask, FindsTheSkyAndNotTheBuildingOrABlueCar) {
   EXPECT_EQ(cv::countNonZero(sky(cv::Rect(302, 152, 196, 104))), 0);
 }
 
-TEST(SkyMask, ReflectionsOnlyWhenNotConnected) {
+TEST(SkyMask, ReflectionsOnlyWhenNotConnectedOrBlue) {
   // A window in the facade reflecting the blue sky: not connected to the sky.
   cv::Mat img = StreetScene();
   img(cv::Rect(350, 180, 30, 20)).setTo(cv::Scalar(200, 150, 110));
   SkyMaskOptions o;
+  o.blue_patches = false;
   EXPECT_EQ(SkyMask(img, o).at<std::uint8_t>(190, 365), 0);
   o.connected = false;
   const cv::Mat loose = SkyMask(img, o);

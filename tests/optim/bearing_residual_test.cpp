@@ -155,5 +155,26 @@ TEST(RangeResidual, ValueAndJacobians) {
   }
 }
 
+TEST(UpPrior, ZeroAtTheTruthAngleOverSigmaOffItBlindToYaw) {
+  const Eigen::Vector3d up_w = Eigen::Vector3d(0.02, -0.01, 1).normalized();
+  const Eigen::Quaterniond q(Eigen::AngleAxisd(0.4, Eigen::Vector3d(0.3, -0.5, 1).normalized()));  // cam_from_world
+  const double sigma = 0.01;
+  auto residual = [&](const Eigen::Quaterniond& rot, const Eigen::Vector3d& measured) {
+    UpPriorFunctor f(measured, up_w, sigma);
+    Eigen::Vector2d r;
+    f(rot.coeffs().data(), r.data());
+    return r;
+  };
+  const Eigen::Vector3d truth = q * up_w;
+  EXPECT_LT(residual(q, truth).norm(), 1e-12);
+  // 0.3 deg off: |r| = angle / sigma (to first order).
+  const double a = 0.3 * M_PI / 180;
+  const Eigen::Vector3d off = Eigen::AngleAxisd(a, truth.unitOrthogonal()) * truth;
+  EXPECT_NEAR(residual(q, off).norm(), std::sin(a) / sigma, 1e-9);
+  // A rotation about the world's up changes nothing.
+  const Eigen::Quaterniond yawed = q * Eigen::Quaterniond(Eigen::AngleAxisd(1.0, up_w));
+  EXPECT_LT((residual(yawed, off) - residual(q, off)).norm(), 1e-9);
+}
+
 }  // namespace
 }  // namespace hdpv::optim

@@ -167,6 +167,38 @@ TEST(BundleAdjuster, FixedPointsMovePosesOnly) {
   EXPECT_EQ(MaxPointError(p, truth), 0.0);
 }
 
+TEST(BundleAdjuster, UpPriorSetsRollAndPitchNotYaw) {
+  std::mt19937 rng(11);
+  const Truth t = MakeTruth(6, 150, rng);
+  const Eigen::Vector3d up_w = Eigen::Vector3d::UnitZ();
+  // Pose 5's measured up: the truth's, rolled by 0.5 deg about its x axis,
+  // with a sigma far below what the bearings give: the solution must follow it.
+  const Eigen::Vector3d true_up = t.cam_from_world[5].rotation * up_w;
+  const Eigen::Vector3d measured = Eigen::AngleAxisd(0.5 * M_PI / 180, Eigen::Vector3d::UnitX()) * true_up;
+  for (bool with_prior : {false, true}) {
+    BAProblem p = MakeProblem(t, 0.0, true, rng);
+    p.poses[0].fixed = true;
+    p.up_in_world = up_w;
+    if (with_prior) {
+      p.poses[5].up_in_cam = measured;
+      p.poses[5].up_sigma_rad = 1e-6;
+    }
+    BundleAdjuster::Options opt;
+    opt.max_iterations = 50;
+    opt.refine_iterations = 0;
+    const BAResult r = BundleAdjuster(opt).Solve(&p);
+    ASSERT_TRUE(r.usable);
+    const Eigen::Quaterniond q = p.poses[5].cam_from_world.rotation;
+    const Eigen::Vector3d up = q * up_w;
+    const Eigen::Vector3d target = with_prior ? measured : true_up;
+    EXPECT_LT(std::acos(std::min(1.0, up.dot(target))) * 180 / M_PI, 0.01) << with_prior;
+    // Heading (the camera's x axis on the ground plane) stays the truth's.
+    const Eigen::Vector3d fx = q.inverse() * Eigen::Vector3d::UnitX();
+    const Eigen::Vector3d gx = t.cam_from_world[5].rotation.inverse() * Eigen::Vector3d::UnitX();
+    EXPECT_NEAR(std::atan2(fx.y(), fx.x()), std::atan2(gx.y(), gx.x()), 0.02 * M_PI / 180) << with_prior;
+  }
+}
+
 TEST(BundleAdjuster, BadIndexIsAContractError) {
   BAProblem p;
   p.poses.resize(1);

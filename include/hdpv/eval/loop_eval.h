@@ -6,8 +6,9 @@
 // revisit_radius_m of a frame at least min_path_gap_m of path earlier. Runs of
 // revisiting frames (gaps up to max_gap_frames) are revisit events, classed by
 // the heading difference to the place revisited (same / opposite / crossing);
-// an event goes on while its frames stay within the radius of a pass of its
-// kind, even where another pass is nearer (an intersection crossed earlier);
+// a frame is "same" or "opposite" when an earlier pass along its street is
+// within the radius, a crossing only when none is (so an intersection crossed
+// earlier does not cut the revisit of a street in two);
 // events shorter than min_event_m of path are not counted (an intersection
 // crossed at a right angle is a few metres). An event is closed when a loop
 // closure's query frame falls inside it (or within max_gap_frames of it: a

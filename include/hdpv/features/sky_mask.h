@@ -37,7 +37,7 @@ struct SkyMaskOptions {
   double max_gradient = 24.0;   // smooth: Sobel magnitude / 8 (8-bit levels per pixel) <= this
   double seed_fraction = 0.05;  // sky must connect to the top rows of this fraction of the height
   bool connected = true;        // false: every sky-coloured smooth pixel above the horizon (reflections too)
-  bool blue_patches = false;    // with connected: also blue smooth patches anywhere above the horizon
+  bool blue_patches = true;     // with connected: also blue smooth patches anywhere above the horizon
 
   template <class V>
   void VisitFields(V& v) {

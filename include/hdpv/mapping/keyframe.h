@@ -27,6 +27,12 @@ struct Keyframe {
   std::vector<double> ranges;            // densified range D̂ (m); 0 = outside OR_t
   std::vector<LandmarkId> landmarks;     // invalid = none; change only through Map
 
+  // Up direction measured in the image (features::EstimateVertical; unit,
+  // camera frame) and its angular sigma; up_sigma_rad <= 0: none. Local BA
+  // turns it into a roll/pitch prior toward Map::UpInWorld().
+  Eigen::Vector3d up_in_cam = Eigen::Vector3d::UnitZ();
+  double up_sigma_rad = 0.0;
+
   // Spanning tree (ORB-SLAM's): the covisible keyframe sharing most landmarks
   // when it was inserted; maintained by Map on keyframe erasure.
   KeyframeId parent;

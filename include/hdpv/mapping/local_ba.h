@@ -15,6 +15,7 @@ struct LocalBAOptions {
   int min_shared = 1;             // covisibility weight to join the window
   int max_fixed_keyframes = 0;    // cap on fixed keyframes, most covisible first (0: all)
   bool use_range_priors = true;   // range priors from Keyframe::ranges
+  bool use_up_priors = true;      // roll/pitch priors from Keyframe::up_in_cam (where measured)
   bool remove_outliers = true;    // unlink outlier observations afterwards
   // Window landmarks farther than this from every keyframe observing them are
   // erased after the solve (0: keep). Features on clouds and the far skyline
@@ -31,6 +32,7 @@ struct LocalBAOptions {
     v.Field("min_shared", min_shared, "shared landmarks to join the window");
     v.Field("max_fixed_keyframes", max_fixed_keyframes, "fixed keyframes kept (0: all)");
     v.Field("use_range_priors", use_range_priors, "range priors where a feature has a range");
+    v.Field("use_up_priors", use_up_priors, "roll/pitch priors where a keyframe has a measured up direction");
     v.Field("remove_outliers", remove_outliers, "unlink outlier observations after BA");
     v.Field("max_landmark_range_m", max_landmark_range_m,
             "erase window landmarks farther than this from all their observers (m, 0: keep)");
@@ -46,6 +48,7 @@ struct LocalBAStats {
   int landmarks = 0;
   int observations = 0;
   int range_priors = 0;
+  int up_priors = 0;  // window and fixed keyframes with a measured up (only free ones get the prior)
   int outliers_removed = 0;
   int landmarks_erased = 0;  // left without observations by outlier removal, or beyond max_landmark_range_m
   double solve_s = 0.0;

@@ -11,6 +11,7 @@
 // deterministic.
 #include <cstdint>
 #include <map>
+#include <optional>
 #include <utility>
 #include <vector>
 
@@ -109,6 +110,11 @@ class Map {
   size_t NumLandmarks() const { return landmarks_.size(); }
   const MapOptions& options() const { return options_; }
 
+  // The world's up direction (unit) for the keyframes' up priors; unset
+  // until the pipeline measures it.
+  const std::optional<Eigen::Vector3d>& UpInWorld() const { return up_in_world_; }
+  void SetUpInWorld(const Eigen::Vector3d& up) { up_in_world_ = up.normalized(); }
+
   // Keyframes sharing >= min_shared landmarks with kf, by weight (shared
   // count) descending, ties by id. Computed from the observations.
   std::vector<std::pair<KeyframeId, int>> Covisible(KeyframeId kf, int min_shared = 1) const;
@@ -140,6 +146,7 @@ class Map {
 
  private:
   MapOptions options_;
+  std::optional<Eigen::Vector3d> up_in_world_;
   IdGenerator<KeyframeId> keyframe_ids_;
   IdGenerator<LandmarkId> landmark_ids_;
   std::map<KeyframeId, Keyframe> keyframes_;

@@ -72,6 +72,29 @@ struct BearingFunctor {
   double inv_sigma;
 };
 
+// Up prior on a pose's rotation (for ceres::AutoDiffCostFunction<UpPriorFunctor, 2, 4>):
+// the world's up rotated into the camera, y = q * up_in_world, against the
+// measured up_in_cam, as the tangent-plane error of BearingFunctor (a unit
+// vector against a unit vector; no translation, no point). Only roll and
+// pitch are observed: a rotation about up leaves y unchanged.
+struct UpPriorFunctor {
+  UpPriorFunctor(const Eigen::Vector3d& up_in_cam, const Eigen::Vector3d& up_in_world, double sigma_rad)
+      : up_w(up_in_world.normalized()) {
+    TangentBasis(up_in_cam.normalized(), &t1, &t2);
+    inv_sigma = 1.0 / sigma_rad;
+  }
+  template <class T>
+  bool operator()(const T* q_xyzw, T* r) const {
+    const Eigen::Map<const Eigen::Quaternion<T>> q(q_xyzw);
+    const Eigen::Matrix<T, 3, 1> y = q * up_w.cast<T>();
+    r[0] = T(inv_sigma) * t1.cast<T>().dot(y);
+    r[1] = T(inv_sigma) * t2.cast<T>().dot(y);
+    return true;
+  }
+  Eigen::Vector3d up_w, t1, t2;
+  double inv_sigma;
+};
+
 // The same residual with analytic Jacobians (the fast path).
 class BearingCostFunction : public ceres::SizedCostFunction<2, 4, 3, 3> {
  public:

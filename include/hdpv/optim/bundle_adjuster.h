@@ -15,6 +15,11 @@ namespace hdpv::optim {
 struct BAPose {
   geometry::Rigid3d cam_from_world;
   bool fixed = false;
+  // A measured up direction (unit, camera frame; features::EstimateVertical)
+  // and its angular sigma: a roll/pitch prior toward BAProblem::up_in_world.
+  // up_sigma_rad <= 0: none.
+  Eigen::Vector3d up_in_cam = Eigen::Vector3d::UnitZ();
+  double up_sigma_rad = 0.0;
 };
 
 struct BAPoint {
@@ -31,6 +36,7 @@ struct BAObservation {
 };
 
 struct BAProblem {
+  Eigen::Vector3d up_in_world = Eigen::Vector3d::UnitZ();  // unit; for the poses' up priors
   std::vector<BAPose> poses;
   std::vector<BAPoint> points;
   std::vector<BAObservation> observations;
@@ -55,7 +61,7 @@ class BundleAdjuster {
     // Per stage; 0 = none. A time limit makes the result depend on machine
     // load (a run must give the same trajectory on any machine), so it is off.
     double max_time_s = 0.0;
-    double chi2_threshold = 5.991;    // bearing, 2 dof 95%
+    double chi2_threshold = 5.991;    // bearing, 2 dof 95% (also the up priors' Huber threshold)
     double range_chi2_threshold = 3.841;  // range, 1 dof 95%
     bool use_range_priors = true;
     RangeNoise range_noise;

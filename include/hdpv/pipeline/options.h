@@ -8,6 +8,7 @@
 #include "hdpv/depth/projection.h"
 #include "hdpv/eval/evaluate.h"
 #include "hdpv/features/feature_extractor.h"
+#include "hdpv/features/vertical.h"
 #include "hdpv/io/yuto_dataset.h"
 #include "hdpv/mapping/local_ba.h"
 #include "hdpv/mapping/map.h"
@@ -36,12 +37,35 @@ struct DepthStageOptions {
   void Check() const;
 };
 
+// Section "mapping.up_prior": each keyframe's up direction measured from the
+// vertical edges in its panorama (features/vertical.h) becomes a roll/pitch
+// prior in local BA. Not in the paper: it bounds the tilt drift that
+// frame-to-frame tracking accumulates (docs/results.md, session 6). The
+// world's up is the mean of the first world_up_keyframes measurements taken
+// to the world with their keyframes' poses, then frozen.
+struct UpPriorOptions {
+  bool enabled = true;
+  double sigma_deg = 0.5;       // prior sigma per keyframe (the estimator's error: ~0.3 deg mean)
+  int world_up_keyframes = 50;  // measurements averaged into the world's up
+  features::VerticalOptions vertical;
+
+  template <class V>
+  void VisitFields(V& v) {
+    v.Field("enabled", enabled, "roll/pitch priors from vertical edges in each keyframe");
+    v.Field("sigma_deg", sigma_deg, "prior sigma per keyframe (deg)");
+    v.Field("world_up_keyframes", world_up_keyframes, "first keyframe measurements averaged into the world's up");
+    v.Section("vertical", vertical);
+  }
+  void Check() const;
+};
+
 // Section "mapping".
 struct MappingStageOptions {
   mapping::PointCreationOptions points;
   mapping::LocalBAOptions local_ba;
   mapping::LandmarkCullingOptions landmark_culling;
   mapping::KeyframeCullingOptions keyframe_culling;
+  UpPriorOptions up_prior;
   bool cull_keyframes = false;      // ORB-SLAM-style redundant keyframe culling
   int min_initial_landmarks = 100;  // a map (segment) starts only with this many depth points
 
@@ -51,6 +75,7 @@ struct MappingStageOptions {
     v.Section("local_ba", local_ba);
     v.Section("landmark_culling", landmark_culling);
     v.Section("keyframe_culling", keyframe_culling);
+    v.Section("up_prior", up_prior);
     v.Field("cull_keyframes", cull_keyframes, "erase redundant keyframes");
     v.Field("min_initial_landmarks", min_initial_landmarks,
             "depth landmarks needed to start a map from one frame");

@@ -40,7 +40,7 @@ struct StageTimes {
 
 // Total milliseconds of each keyframe-mapping sub-stage.
 struct MappingTimes {
-  double update = 0, depth_points = 0, triangulation = 0, local_ba = 0, culling = 0;
+  double update = 0, depth_points = 0, triangulation = 0, local_ba = 0, culling = 0, up = 0;
 };
 
 struct SlamStats {
@@ -50,6 +50,7 @@ struct SlamStats {
   tracking::DepthAssociationStats association;
   StageTimes total_ms;
   size_t ba_runs = 0;
+  size_t up_measured = 0, up_refused = 0;  // keyframes with / without an up estimate (mapping.up_prior)
   int loops_detected = 0, loops_closed = 0;
   double loop_s = 0;
   double sum_or_fraction = 0;  // sum over frames of the fraction of features with a range
@@ -81,8 +82,10 @@ class SlamSystem {
   geometry::Rigid3d PredictPose(double t, Eigen::Matrix<double, 6, 1>* velocity) const;
   mapping::Keyframe MakeFrame(const io::Frame& frame, const Eigen::Matrix<double, 6, 1>& velocity,
                               StageTimes* times);
-  bool Initialise(mapping::Keyframe frame, FrameRecord* record);
+  bool Initialise(mapping::Keyframe frame, const cv::Mat& image, FrameRecord* record);
   void InsertKeyframe(mapping::Keyframe frame, FrameRecord* record);
+  // Up direction of a keyframe-to-be from its image (mapping.up_prior).
+  void MeasureUp(const cv::Mat& image, mapping::Keyframe* kf);
   void CloseLoops(KeyframeId kf, FrameRecord* record, StageTimes* times);
 
   SlamOptions options_;
@@ -98,6 +101,8 @@ class SlamSystem {
   SlamStats stats_;
   KeyframeId reference_;
   int frames_since_keyframe_ = 0;
+  Eigen::Vector3d up_sum_ = Eigen::Vector3d::Zero();  // world up measurements so far
+  int up_count_ = 0;
   bool initialised_ = false;
   // Last two tracked poses (cam_from_world) and their times, for the motion model.
   std::optional<std::pair<double, geometry::Rigid3d>> last_, prev_;
