@@ -19,6 +19,7 @@ void VerticalOptions::Check() const {
   CheckOption(refine_iterations >= 0, "refine_iterations", "must be >= 0");
   CheckOption(min_segments >= 3, "min_segments", "must be >= 3");
   CheckOption(max_correction_deg > 0, "max_correction_deg", "must be > 0");
+  CheckOption(max_abs_elevation_deg > 0 && max_abs_elevation_deg <= 90, "max_abs_elevation_deg", "must be in (0, 90]");
 }
 
 namespace {
@@ -87,25 +88,38 @@ VerticalEstimate EstimateVertical(const cv::Mat& grey, const cv::Mat& mask, cons
     cv::resize(grey, work, cv::Size(o.work_width, std::max(1, static_cast<int>(std::lround(grey.rows / scale)))), 0,
                0, cv::INTER_AREA);
   }
-  std::vector<cv::Vec4f> lines;
-  cv::createLineSegmentDetector(cv::LSD_REFINE_STD)->detect(work, lines);
-  cv::Mat gx, gy;
-  cv::Sobel(work, gx, CV_32F, 1, 0, 3);
-  cv::Sobel(work, gy, CV_32F, 0, 1, 3);
+  // Only the band of rows within max_abs_elevation_deg of the horizon and
+  // above the masked bottom rows (the vehicle) is searched: less work, and
+  // near the poles every direction is "vertical".
   const double sy = static_cast<double>(grey.rows) / work.rows;
+  int r0 = static_cast<int>(std::floor(work.rows * (90.0 - o.max_abs_elevation_deg) / 180.0));
+  int r1 = static_cast<int>(std::ceil(work.rows * (90.0 + o.max_abs_elevation_deg) / 180.0));
+  if (!mask.empty()) {
+    while (r1 > r0 && cv::countNonZero(mask.row(std::min(mask.rows - 1, static_cast<int>((r1 - 0.5) * sy)))) == 0) --r1;
+  }
+  r0 = std::clamp(r0, 0, work.rows);
+  r1 = std::clamp(r1, r0, work.rows);
+  if (r1 - r0 < 8) return {};
+  const cv::Mat band = work.rowRange(r0, r1);
+  std::vector<cv::Vec4f> lines;
+  cv::createLineSegmentDetector(cv::LSD_REFINE_STD)->detect(band, lines);
+  cv::Mat gx, gy;
+  cv::Sobel(band, gx, CV_32F, 1, 0, 3);
+  cv::Sobel(band, gy, CV_32F, 0, 1, 3);
   const double min_len = o.min_length_deg * M_PI / 180.0;
   // One work pixel (rad): the fit's tolerance is a fraction of it.
   const double pixel_rad = 2.0 * M_PI / work.cols;
-  auto to_bearing = [&](double x, double y) {  // work pixel-centre coordinates -> unit bearing
-    return camera.Unproject(Eigen::Vector2d((x + 0.5) * scale, (y + 0.5) * sy));
+  auto to_bearing = [&](double x, double y) {  // band pixel-centre coordinates -> unit bearing
+    return camera.Unproject(Eigen::Vector2d((x + 0.5) * scale, (y + r0 + 0.5) * sy));
   };
   std::vector<Segment> segs;
   segs.reserve(lines.size());
   std::vector<Eigen::Vector3d> edge;
   for (const cv::Vec4f& l : lines) {
     const Eigen::Vector2d a(l[0], l[1]), b(l[2], l[3]);
-    if (!mask.empty() && (mask.at<std::uint8_t>(camera.Row((a.y() + 0.5) * sy), camera.Col((a.x() + 0.5) * scale)) == 0 ||
-                          mask.at<std::uint8_t>(camera.Row((b.y() + 0.5) * sy), camera.Col((b.x() + 0.5) * scale)) == 0)) {
+    if (!mask.empty() &&
+        (mask.at<std::uint8_t>(camera.Row((a.y() + r0 + 0.5) * sy), camera.Col((a.x() + 0.5) * scale)) == 0 ||
+         mask.at<std::uint8_t>(camera.Row((b.y() + r0 + 0.5) * sy), camera.Col((b.x() + 0.5) * scale)) == 0)) {
       continue;
     }
     const Eigen::Vector3d ba = to_bearing(a.x(), a.y()), bb = to_bearing(b.x(), b.y());
@@ -125,7 +139,7 @@ VerticalEstimate EstimateVertical(const cv::Mat& grey, const cv::Mat& mask, cons
       bool inside = true;
       for (int k = -3; k <= 3 && inside; ++k) {
         const Eigen::Vector2d q = c + k * nrm;
-        if (q.x() < 1 || q.y() < 1 || q.x() > work.cols - 2 || q.y() > work.rows - 2) {
+        if (q.x() < 1 || q.y() < 1 || q.x() > band.cols - 2 || q.y() > band.rows - 2) {
           inside = false;
           break;
         }

@@ -13,6 +13,7 @@ void DepthStageOptions::Check() const {
 void UpPriorOptions::Check() const {
   core::CheckOption(sigma_deg > 0, "sigma_deg", "must be > 0");
   core::CheckOption(world_up_keyframes >= 1, "world_up_keyframes", "must be >= 1");
+  core::CheckOption(first_gate_deg > 0 && first_gate_deg <= 45, "first_gate_deg", "must be in (0, 45]");
   CheckSection("vertical", vertical);
 }
 

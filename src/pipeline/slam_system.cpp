@@ -113,7 +113,14 @@ void SlamSystem::MeasureUp(const cv::Mat& image, mapping::Keyframe* kf) {
   // Predicted up: the world's up (or the camera's z before any measurement).
   const Eigen::Vector3d world_up = up_count_ > 0 ? up_sum_.normalized() : kf->WorldFromCam().rotation * Eigen::Vector3d::UnitZ();
   const Eigen::Vector3d predicted = kf->cam_from_world.rotation * world_up;
-  const features::VerticalEstimate e = features::EstimateVertical(grey, mask, kf->camera, predicted, o.vertical);
+  // Before the first measurement the prediction is only the camera's z: a
+  // camera mounted tilted, or a start on a slope, needs a wider gate.
+  features::VerticalOptions vo = o.vertical;
+  if (up_count_ == 0) {
+    vo.gate_deg = std::max(vo.gate_deg, o.first_gate_deg);
+    vo.max_correction_deg = std::max(vo.max_correction_deg, o.first_gate_deg);
+  }
+  const features::VerticalEstimate e = features::EstimateVertical(grey, mask, kf->camera, predicted, vo);
   stats_.mapping_ms.up += sw.ElapsedMs();
   if (!e.ok) {
     ++stats_.up_refused;

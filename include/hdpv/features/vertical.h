@@ -39,6 +39,7 @@ struct VerticalOptions {
   int refine_iterations = 2;
   int min_segments = 20;          // fewer voting segments: no estimate
   double max_correction_deg = 3.0;  // an estimate farther from the prediction is refused
+  double max_abs_elevation_deg = 70.0;  // rows farther from the horizon are not searched
 
   template <class V>
   void VisitFields(V& v) {
@@ -49,6 +50,7 @@ struct VerticalOptions {
     v.Field("refine_iterations", refine_iterations, "re-estimations with the narrow gate");
     v.Field("min_segments", min_segments, "voting segments needed for an estimate");
     v.Field("max_correction_deg", max_correction_deg, "estimates farther than this from the prediction are refused (deg)");
+    v.Field("max_abs_elevation_deg", max_abs_elevation_deg, "only rows within this of the horizon are searched (deg)");
   }
   void Check() const;
 };

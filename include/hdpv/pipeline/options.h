@@ -47,6 +47,7 @@ struct UpPriorOptions {
   bool enabled = true;
   double sigma_deg = 0.5;       // prior sigma per keyframe (the estimator's error: ~0.3 deg mean)
   int world_up_keyframes = 50;  // measurements averaged into the world's up
+  double first_gate_deg = 10.0; // vertical.gate_deg for the first measurement (predicted: the camera's z)
   features::VerticalOptions vertical;
 
   template <class V>
@@ -54,6 +55,7 @@ struct UpPriorOptions {
     v.Field("enabled", enabled, "roll/pitch priors from vertical edges in each keyframe");
     v.Field("sigma_deg", sigma_deg, "prior sigma per keyframe (deg)");
     v.Field("world_up_keyframes", world_up_keyframes, "first keyframe measurements averaged into the world's up");
+    v.Field("first_gate_deg", first_gate_deg, "vertical gate of the first measurement, predicted from the camera's z (deg)");
     v.Section("vertical", vertical);
   }
   void Check() const;
