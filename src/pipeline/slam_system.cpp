@@ -106,10 +106,9 @@ void SlamSystem::MeasureUp(const cv::Mat& image, mapping::Keyframe* kf) {
   } else {
     grey = image;
   }
-  // The vehicle body moves with the camera: its edges say nothing of the world's up.
-  cv::Mat mask(grey.size(), CV_8U, cv::Scalar(255));
-  const int body = static_cast<int>(std::lround(options_.features.mask_bottom_fraction * grey.rows));
-  if (body > 0) mask.rowRange(grey.rows - body, grey.rows).setTo(0);
+  // The features' mask: the vehicle body moves with the camera, so its edges
+  // say nothing of the world's up.
+  const cv::Mat mask = extractor_.Mask(grey.cols, grey.rows);
   // Predicted up: the world's up (or the camera's z before any measurement).
   const Eigen::Vector3d world_up = up_count_ > 0 ? up_sum_.normalized() : kf->WorldFromCam().rotation * Eigen::Vector3d::UnitZ();
   const Eigen::Vector3d predicted = kf->cam_from_world.rotation * world_up;
@@ -139,13 +138,13 @@ void SlamSystem::MeasureUp(const cv::Mat& image, mapping::Keyframe* kf) {
 bool SlamSystem::Initialise(mapping::Keyframe frame, const cv::Mat& image, FrameRecord* record) {
   const size_t with_range = std::count_if(frame.ranges.begin(), frame.ranges.end(), [](double r) { return r > 0; });
   if (static_cast<int>(with_range) < options_.mapping.min_initial_landmarks) return false;
-  MeasureUp(image, &frame);
   const KeyframeId kf = map_.AddKeyframe(std::move(frame));
   const std::vector<LandmarkId> created = mapping::CreateLandmarksFromDepth(map_, kf, options_.mapping.points);
   if (static_cast<int>(created.size()) < options_.mapping.min_initial_landmarks) {
     map_.EraseKeyframe(kf);
     return false;
   }
+  MeasureUp(image, &map_.MutableKeyframe(kf));
   stats_.landmarks_from_depth += created.size();
   recent_landmarks_.insert(recent_landmarks_.end(), created.begin(), created.end());
   reference_ = kf;

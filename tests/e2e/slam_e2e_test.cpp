@@ -84,6 +84,8 @@ TEST(SlamE2E, AccuracyWithinRegressionThresholds) {
   EXPECT_LE(lost, t["max_frames_lost"].as<double>()) << "frames lost";
   // The trajectory has one pose per tracked frame, every frame tracked.
   EXPECT_EQ(JsonNumber(m, "frames_tracked"), JsonNumber(m, "frames") - lost);
+  // The up prior had a measurement on most keyframes (a street has many vertical edges).
+  EXPECT_GE(JsonNumber(m, "keyframes_measured"), 0.9 * JsonNumber(m, "keyframes"));
 }
 
 TEST(SlamE2E, SameConfigAndSeedGiveTheSameTrajectory) {
