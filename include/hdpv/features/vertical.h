@@ -10,10 +10,13 @@
 // absolutely, so a keyframe's roll and pitch get a measurement that does not
 // drift. Yaw stays unobserved (every vertical line is parallel).
 //
-// How: line segments (OpenCV's LSD) on a downscaled grey panorama. A short
-// segment from bearing b1 to b2 lies on the great circle of the 3D line
-// through them, with normal n = b1 x b2 / |b1 x b2|; a vertical line's plane
-// contains up, so n . up = 0. Segments whose n is within gate_deg of
+// How: line segments (OpenCV's LSD) on the grey panorama resized to
+// work_width, within max_abs_elevation_deg of the horizon. A 3D line's image
+// is a great circle; its plane's normal n is refitted to the edge pixels
+// (gradient maxima across the segment, sub-pixel), not taken from LSD's end
+// points, which lie on a straight axis off the curve; segments that do not
+// fit a great circle to 0.7 px are dropped. A vertical line's plane contains
+// up, so n . up = 0. Segments whose n is within gate_deg of
 // perpendicular to the predicted up (from the tracked pose) vote; up is the
 // unit vector minimising sum w (n . up)^2 (w = segment angular length), i.e.
 // the eigenvector of sum w n n^T with the smallest eigenvalue; it is
