@@ -74,20 +74,17 @@ LoopEvalResult EvaluateLoops(const std::vector<geometry::Rigid3d>& gt, const std
            : dh >= options.opposite_min_deg ? RevisitKind::kOpposite
                                             : RevisitKind::kCrossing;
   };
-  // place[i]: the nearest earlier frame (path gap respected) within the
-  // radius, or -1; place_of[k][i]: the nearest one of kind k.
-  std::vector<int> place(n, -1);
+  // place_of[k][i]: the nearest earlier frame of kind k (path gap respected)
+  // within the radius, or -1.
   std::array<std::vector<int>, 3> place_of;
   for (auto& v : place_of) v.assign(n, -1);
   const double r2 = options.revisit_radius_m * options.revisit_radius_m;
   for (int i = 0; i < n; ++i) {
-    double best = std::numeric_limits<double>::max();
     std::array<double, 3> best_of;
     best_of.fill(std::numeric_limits<double>::max());
     for (int j = 0; j < i && path[i] - path[j] >= options.min_path_gap_m; ++j) {
       const double d2 = (gt[i].translation - gt[j].translation).squaredNorm();
       if (d2 > r2) continue;
-      if (d2 < best) best = d2, place[i] = j;
       const int k = static_cast<int>(kind_between(i, j));
       if (d2 < best_of[k]) best_of[k] = d2, place_of[k][i] = j;
     }
@@ -97,6 +94,9 @@ LoopEvalResult EvaluateLoops(const std::vector<geometry::Rigid3d>& gt, const std
   // direction) when such a pass is within the radius, a crossing only where
   // none is. An intersection crossed earlier does not cut a revisit of the
   // street in two, though the crossing pass is the nearer there.
+  auto revisits = [&](int f) {
+    return place_of[0][f] >= 0 || place_of[1][f] >= 0 || place_of[2][f] >= 0;
+  };
   auto kind_of = [&](int f) {
     for (RevisitKind k : {RevisitKind::kSame, RevisitKind::kOpposite})
       if (place_of[static_cast<int>(k)][f] >= 0) return k;
@@ -104,7 +104,7 @@ LoopEvalResult EvaluateLoops(const std::vector<geometry::Rigid3d>& gt, const std
   };
   LoopEvalResult result;
   for (int i = 0; i < n;) {
-    if (place[i] < 0) {
+    if (!revisits(i)) {
       ++i;
       continue;
     }
@@ -115,7 +115,7 @@ LoopEvalResult EvaluateLoops(const std::vector<geometry::Rigid3d>& gt, const std
     e.kind = kind_of(i);
     e.place_frame = place_of[static_cast<int>(e.kind)][i];
     for (int k = i + 1; k < n && k - e.last_frame <= options.max_gap_frames + 1; ++k) {
-      if (place[k] < 0) continue;
+      if (!revisits(k)) continue;
       if (kind_of(k) != e.kind) break;
       e.last_frame = k;
     }
