@@ -190,7 +190,7 @@ FrameFeatures FeatureExtractor::Extract(const cv::Mat& image) const {
   cv::Mat sky_dist;
   const double sky_margin = o.sky.margin_px * w / 1024.0;
   if (o.sky.enabled && o.sky.margin_px > 0 && image.type() == CV_8UC3)
-    sky_dist = SkyDistance(SkyMask(image, o.sky), sky_margin * std::pow(o.scale_factor, n_levels - 1));
+    sky_dist = SkyDistance(SkyMask(image, gray, o.sky), sky_margin * std::pow(o.scale_factor, n_levels - 1));
 
   // Rows holding any usable pixel bound the detection at every level.
   int mask_lo = h, mask_hi = 0;

@@ -20,13 +20,21 @@ void SkyMaskOptions::Check() const {
 }
 
 cv::Mat SkyMask(const cv::Mat& image, const SkyMaskOptions& o) {
+  if (image.type() != CV_8UC3 || image.rows < 4) return cv::Mat(image.size(), CV_8U, cv::Scalar(0));
+  cv::Mat grey;
+  cv::cvtColor(image, grey, cv::COLOR_BGR2GRAY);
+  return SkyMask(image, grey, o);
+}
+
+cv::Mat SkyMask(const cv::Mat& image, const cv::Mat& grey, const SkyMaskOptions& o) {
   cv::Mat sky(image.size(), CV_8U, cv::Scalar(0));
   if (image.type() != CV_8UC3 || image.rows < 4) return sky;
+  HDPV_CHECK(grey.type() == CV_8U && grey.size() == image.size(), "SkyMask: grey must be CV_8U of the image's size");
   const int h = image.rows / 2;  // the sky is above the horizon
   const cv::Mat top = image.rowRange(0, h);
-  cv::Mat grey, blurred, gx, gy;
-  cv::cvtColor(top, grey, cv::COLOR_BGR2GRAY);
-  cv::GaussianBlur(grey, blurred, cv::Size(3, 3), 0);
+  cv::Mat blurred, gx, gy;
+  // Isolated: the rows below the horizon do not enter the blur.
+  cv::GaussianBlur(grey.rowRange(0, h), blurred, cv::Size(3, 3), 0, 0, cv::BORDER_DEFAULT | cv::BORDER_ISOLATED);
   cv::Sobel(blurred, gx, CV_32F, 1, 0, 3);
   cv::Sobel(blurred, gy, CV_32F, 0, 1, 3);
   // Sobel sums 8 pixel differences: / 8 gives levels per pixel.

@@ -44,7 +44,6 @@ LocalBAStats RunLocalBundleAdjustment(Map& map, KeyframeId kf_id, const LocalBAO
     if (up_priors && kf.up_sigma_rad > 0) {
       pose.up_in_cam = kf.up_in_cam;
       pose.up_sigma_rad = kf.up_sigma_rad;
-      ++stats.up_priors;
     }
     problem.poses.push_back(pose);
   };

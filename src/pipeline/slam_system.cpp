@@ -109,13 +109,13 @@ void SlamSystem::MeasureUp(const cv::Mat& image, mapping::Keyframe* kf) {
   // The features' mask: the vehicle body moves with the camera, so its edges
   // say nothing of the world's up.
   const cv::Mat mask = extractor_.Mask(grey.cols, grey.rows);
-  // Predicted up: the world's up (or the camera's z before any measurement).
-  const Eigen::Vector3d world_up = up_count_ > 0 ? up_sum_.normalized() : kf->WorldFromCam().rotation * Eigen::Vector3d::UnitZ();
-  const Eigen::Vector3d predicted = kf->cam_from_world.rotation * world_up;
+  // Predicted up: the world's up in this camera (its z before any measurement).
+  const Eigen::Vector3d predicted =
+      map_.UpInWorld() ? Eigen::Vector3d(kf->cam_from_world.rotation * *map_.UpInWorld()) : Eigen::Vector3d::UnitZ();
   // Before the first measurement the prediction is only the camera's z: a
   // camera mounted tilted, or a start on a slope, needs a wider gate.
   features::VerticalOptions vo = o.vertical;
-  if (up_count_ == 0) {
+  if (!map_.UpInWorld()) {
     vo.gate_deg = std::max(vo.gate_deg, o.first_gate_deg);
     vo.max_correction_deg = std::max(vo.max_correction_deg, o.first_gate_deg);
   }

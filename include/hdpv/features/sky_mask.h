@@ -56,6 +56,9 @@ struct SkyMaskOptions {
 
 // CV_8U, the image's size, 255 = sky. image: BGR CV_8UC3 (grey input: no sky).
 cv::Mat SkyMask(const cv::Mat& image, const SkyMaskOptions& options);
+// The same with the image's grey version (CV_8U, cv::COLOR_BGR2GRAY) at hand,
+// so a caller that has one (the feature extractor) does not convert twice.
+cv::Mat SkyMask(const cv::Mat& image, const cv::Mat& grey, const SkyMaskOptions& options);
 
 // CV_32F, the mask's size: distance (px) of every pixel to the nearest sky
 // pixel, across the left/right seam; exact up to max_distance, +inf where it

@@ -48,7 +48,6 @@ struct LocalBAStats {
   int landmarks = 0;
   int observations = 0;
   int range_priors = 0;
-  int up_priors = 0;  // window and fixed keyframes with a measured up (only free ones get the prior)
   int outliers_removed = 0;
   int landmarks_erased = 0;  // left without observations by outlier removal, or beyond max_landmark_range_m
   double solve_s = 0.0;
