@@ -196,6 +196,8 @@ YutoDataset::YutoDataset(YutoDataset&&) noexcept = default;
 YutoDataset& YutoDataset::operator=(YutoDataset&&) noexcept = default;
 
 size_t YutoDataset::size() const { return impl_->rows.size(); }
+fs::path YutoDataset::depth_gt_dir() const { return impl_->depth_dir; }
+bool YutoDataset::has_depth_gt() const { return fs::is_directory(impl_->depth_dir); }
 const YutoCalibration& YutoDataset::calibration() const { return impl_->calibration; }
 geometry::Rigid3d YutoDataset::cam_from_lidar() const { return impl_->cam_from_lidar; }
 int YutoDataset::image_width() const { return impl_->width; }

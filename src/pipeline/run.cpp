@@ -83,6 +83,9 @@ RunSummary RunSlam(const RunRequest& request) {
   core::Stopwatch wall;
   // Everything that can fail on bad input happens before any frame is processed.
   const io::YutoDataset dataset = io::YutoDataset::Open(options.dataset);
+  if (options.depth.ground_truth_depth && !dataset.has_depth_gt())
+    throw InputError("depth.ground_truth_depth: " + dataset.depth_gt_dir().string() +
+                           " does not exist (only simulated sequences have depth ground truth)");
   RunOutput out(request.output_dir, request.overwrite);
   core::LoggingOptions log;
   log.level = options.log_level;

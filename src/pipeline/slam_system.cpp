@@ -71,7 +71,12 @@ mapping::Keyframe SlamSystem::MakeFrame(const io::Frame& frame, const Vec6& velo
     scans.push_back(in);
   }
   const depth::SparseDepth sparse = depth::ProjectScans(scans, camera, options_.depth.projection);
-  const depth::DenseDepth dense = densifier_->Densify(frame.image, sparse);
+  depth::DenseDepth dense = densifier_->Densify(frame.image, sparse);
+  if (options_.depth.ground_truth_depth) {
+    if (frame.depth_gt.empty())
+      throw InputError("frame " + frame.stem + ": depth.ground_truth_depth is on but it has no depth_gt");
+    depth::OverwriteWithGroundTruth(frame.depth_gt, &dense);
+  }
   times->depth = sw.ElapsedMs();
 
   sw.Reset();

@@ -168,4 +168,27 @@ TEST(SlamE2E, UndecodableFrameIsSkippedAndCounted) {
   EXPECT_NE(Read(out / "run.log").find(images[10].filename().string()), std::string::npos);
 }
 
+TEST(SlamE2E, GroundTruthDepthNeedsDepthGtAndRunsWithIt) {
+  ASSERT_FALSE(Sequence().empty());
+  const fs::path seq = kWork / "seq_nodepth";
+  fs::remove_all(seq);
+  fs::create_directories(seq);
+  for (const auto& e : fs::directory_iterator(Sequence())) {
+    const auto name = e.path().filename();
+    if (name == "depth_gt") continue;
+    if (name == "LidarData" || name == "PanoramicImages") fs::create_directory_symlink(e.path(), seq / name);
+    else fs::copy(e.path(), seq / name, fs::copy_options::recursive);
+  }
+  const fs::path out = kWork / "run_oracle";
+  fs::remove_all(out);
+  const fs::path log = kWork / "oracle_err.txt";
+  EXPECT_EQ(RunCmd(Slam(out, "--set depth.ground_truth_depth=true", seq) + " 2>" + log.string()), 2);
+  EXPECT_NE(Read(log).find("depth_gt"), std::string::npos) << Read(log);
+  EXPECT_FALSE(fs::exists(out));
+  ASSERT_EQ(RunCmd(Slam(out, "--set depth.ground_truth_depth=true --set dataset.last_frame=30")), 0);
+  const std::string m = Read(out / "metrics.json");
+  EXPECT_EQ(JsonNumber(m, "frames_lost"), 0);
+  EXPECT_LT(JsonNumber(m, "ate_rmse_m"), 0.1);
+}
+
 }  // namespace

@@ -16,6 +16,12 @@ struct DenseDepth {
   cv::Mat or_mask;  // CV_8U, 255 = inside OR_t (depth trusted), 0 = not
 };
 
+// Diagnostic ("oracle depth"): the values inside OR_t replaced by depth_gt
+// (CV_32F of D̂'s size, metres along the ray, 0 = none), so a run shows what
+// is left of the error once depth is perfect. Pixels of OR_t without ground
+// truth (sky) leave OR_t. OR_t itself stays the densifier's.
+void OverwriteWithGroundTruth(const cv::Mat& depth_gt, DenseDepth* dense);
+
 class Densifier {
  public:
   virtual ~Densifier() = default;

@@ -130,6 +130,9 @@ class YutoDataset {
   int image_width() const;
   int image_height() const;
   const std::vector<GroundTruthRow>& rows() const;  // the selected frames' rows
+  // The depth_gt folder (our simulator's extension) and whether it exists.
+  std::filesystem::path depth_gt_dir() const;
+  bool has_depth_gt() const;
   // Ground-truth world_from_cam of every selected frame, local frame.
   std::vector<geometry::Rigid3d> GroundTruthPoses() const;
   std::vector<double> Timestamps() const;

@@ -26,6 +26,10 @@ struct DepthStageOptions {
   // Scans are taken at their own times; move their points into the camera
   // frame at the image time with the constant-velocity motion estimate.
   bool motion_compensation = true;
+  // Diagnostic for simulated sequences: D̂ inside OR_t taken from the
+  // dataset's depth_gt (depth::OverwriteWithGroundTruth). Separates the error
+  // that depth causes from what tracking and mapping cause.
+  bool ground_truth_depth = false;
 
   template <class V>
   void VisitFields(V& v) {
@@ -33,6 +37,8 @@ struct DepthStageOptions {
     v.Section("densifier", densifier);
     v.Field("motion_compensation", motion_compensation,
             "move scan points to the image time with the motion estimate");
+    v.Field("ground_truth_depth", ground_truth_depth,
+            "diagnostic: depth inside OR_t from the dataset's depth_gt (simulated sequences only)");
   }
   void Check() const;
 };
