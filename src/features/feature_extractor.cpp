@@ -15,6 +15,7 @@ void FeatureExtractorOptions::Check() const {
   using core::CheckOption;
   CheckOption(n_features > 0, "n_features", "must be > 0");
   CheckOption(scale_factor > 1.0 && scale_factor <= 2.0, "scale_factor", "must be in (1, 2]");
+  CheckOption(keypoint_sigma_px > 0 && keypoint_sigma_px <= 10, "keypoint_sigma_px", "must be in (0, 10]");
   CheckOption(n_levels >= 1 && n_levels <= 16, "n_levels", "must be in [1, 16]");
   CheckOption(fast_threshold >= 1 && fast_threshold <= 255, "fast_threshold", "must be in [1, 255]");
   CheckOption(min_fast_threshold >= 1 && min_fast_threshold <= fast_threshold, "min_fast_threshold",

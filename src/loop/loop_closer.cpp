@@ -47,6 +47,13 @@ LoopClosingOptions::LoopClosingOptions() {
   ransac.relative_threshold = 0.02;
   consistency.min_consecutive = 2;
   ba.max_window_keyframes = 20;
+  ba.solver.refine_iterations = 10;  // the loop BA as measured before local BA dropped the stage
+  // The projection check's inlier counts (min_pose_inliers) and the loop BA
+  // were calibrated with a 2.45 px gate (chi2 5.991 at a 1 px keypoint
+  // sigma); the loop's residual misfit right after the pose graph is larger
+  // than tracking noise. Keep that gate at the 0.5 px default sigma.
+  pose.chi2_threshold = 5.991 * 4;
+  ba.solver.chi2_threshold = 5.991 * 4;
   pose_graph.solver.max_iterations = 20;  // as ORB-SLAM; the propagated correction starts it close
   // Jacobian evaluation dominates the pose graph (autodiff Sim(3) edges);
   // both cores of the target machine halve it. Ceres evaluates residual

@@ -39,6 +39,7 @@ void Keyframe::CheckSizes() const {
 void MapOptions::Check() const {
   core::CheckOption(orb_scale_factor >= 1.0, "orb_scale_factor", "must be >= 1");
   core::CheckOption(orb_levels >= 1, "orb_levels", "must be >= 1");
+  core::CheckOption(keypoint_sigma_px > 0, "keypoint_sigma_px", "must be > 0");
 }
 
 void LandmarkCullingOptions::Check() const {
@@ -240,7 +241,7 @@ LocalWindow Map::GetLocalWindow(KeyframeId kf_id, int max_keyframes, int min_sha
 
 double Map::BearingSigma(const Keyframe& kf, int feature) const {
   const int octave = std::max(0, kf.keypoints[feature].octave);
-  return optim::BearingSigmaRad(kf.camera.height(), octave, options_.orb_scale_factor);
+  return options_.keypoint_sigma_px * optim::BearingSigmaRad(kf.camera.height(), octave, options_.orb_scale_factor);
 }
 
 void Map::UpdateDescriptor(LandmarkId lm_id) {

@@ -18,6 +18,7 @@ mapping::MapOptions MapOptionsFrom(const features::FeatureExtractorOptions& f) {
   mapping::MapOptions m;
   m.orb_scale_factor = f.scale_factor;
   m.orb_levels = f.n_levels;
+  m.keypoint_sigma_px = f.keypoint_sigma_px;
   return m;
 }
 }  // namespace

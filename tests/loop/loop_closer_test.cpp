@@ -200,12 +200,14 @@ TEST(LoopCloser, ClosesDriftedRingAndFusesLandmarks) {
   // final pose is the reference, not its pre-loop one).
   const Rigid3d final_gauge =
       map.keyframe(closed.candidate).cam_from_world.Inverse() * ring.truth[cand_index];
-  // 12 cm: at min_pose_inliers 70 the ring closes at the first keyframe that
-  // passes, with 78 pose inliers (10.4 cm); at 80 it closed one keyframe later
-  // with 121 (< 10 cm).
+  // 15 cm: at min_pose_inliers 70 the ring closes at the first keyframe that
+  // passes, with 78 pose inliers: 10.4 cm with a 1 px keypoint sigma, 13.3 cm
+  // with the 0.5 px default (bearings weigh 4x more against the ranges, and
+  // the drifted landmarks make the two disagree); at 80 it closed one
+  // keyframe later with 121 (< 10 cm).
   EXPECT_LT((map.keyframe(ids.back()).CentreInWorld() - final_gauge * ring.truth[query_index].Inverse().translation)
                 .norm(),
-            0.12);
+            0.15);
   // Landmarks moved with their keyframes: those seen by the query lie near the truth.
   double lm_err = 0;
   int n = 0;

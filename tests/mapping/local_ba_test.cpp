@@ -69,15 +69,23 @@ TEST(LocalBA, RemovesOutlierObservations) {
     kf.ranges[i] = 0;  // no range prior to fight with
     corrupted.push_back(i);
   }
-  const LocalBAStats st = RunLocalBundleAdjustment(map, current, LocalBAOptions());
-  ASSERT_TRUE(st.usable);
-  EXPECT_GE(st.outliers_removed, static_cast<int>(corrupted.size()));
-  for (int i : corrupted) {
-    const LandmarkId id = map.keyframe(current).landmarks[i];
-    EXPECT_FALSE(id.Valid()) << "feature " << i;
+  // The default (robust stage only): the outliers go, and Huber bounds
+  // their pull on the pose. With the refinement stage the pose is exact again.
+  for (const int refine : {0, 10}) {
+    Map m = map;
+    LocalBAOptions o;
+    EXPECT_EQ(o.solver.refine_iterations, 0);
+    o.solver.refine_iterations = refine;
+    const LocalBAStats st = RunLocalBundleAdjustment(m, current, o);
+    ASSERT_TRUE(st.usable);
+    EXPECT_GE(st.outliers_removed, static_cast<int>(corrupted.size()));
+    for (int i : corrupted) {
+      const LandmarkId id = m.keyframe(current).landmarks[i];
+      EXPECT_FALSE(id.Valid()) << "feature " << i;
+    }
+    EXPECT_LT(PoseError(m, s, current), refine > 0 ? 1e-3 : 5e-3) << "refine " << refine;
+    ASSERT_NO_THROW(m.CheckConsistency());
   }
-  EXPECT_LT(PoseError(map, s, current), 1e-3);
-  ASSERT_NO_THROW(map.CheckConsistency());
 }
 
 // A feature on a cloud: a landmark 3 km out along the ray of a feature of

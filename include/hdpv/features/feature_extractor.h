@@ -64,6 +64,13 @@ struct FeatureExtractorOptions {
   bool wrap_seam = true;           // detect across the left/right seam
   bool parallel = true;            // pyramid levels in parallel (cv::parallel_for_); same result either way
   SkyMaskOptions sky;              // no corners near the sky (sky_mask.h)
+  // Standard deviation of a keypoint's position at octave 0 (px; times
+  // scale_factor^octave above): the bearing sigma of every residual and gate
+  // downstream. Matched keypoints of consecutive generated panoramas differ
+  // from the ground-truth projection by 0.45 px rms per axis (docs/results.md,
+  // session 7); 1 px let 2.45 px errors in at full weight and doubled the
+  // frame-to-frame rotation error.
+  double keypoint_sigma_px = 0.5;
 
   template <class V>
   void VisitFields(V& v) {
@@ -81,6 +88,8 @@ struct FeatureExtractorOptions {
     v.Field("wrap_seam", wrap_seam, "detect and describe across the left/right seam");
     v.Field("parallel", parallel, "process pyramid levels in parallel (identical results)");
     v.Section("sky", sky);
+    v.Field("keypoint_sigma_px", keypoint_sigma_px,
+            "keypoint position sigma at octave 0 (px, times scale_factor^octave): the bearing sigma of tracking and BA");
   }
   void Check() const;
 };

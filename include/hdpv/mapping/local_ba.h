@@ -11,7 +11,10 @@
 namespace hdpv::mapping {
 
 struct LocalBAOptions {
-  int max_window_keyframes = 10;  // the keyframe + its best covisible (0: all covisible)
+  // 6, not 10: with keypoint_sigma_px 0.5 tracking inserts ~1.8x more
+  // keyframes; a 6-keyframe window keeps local BA's time per frame while the
+  // extra keyframes halve the rotation error over 25 m (docs/results.md, session 7).
+  int max_window_keyframes = 6;  // the keyframe + its best covisible (0: all covisible)
   int min_shared = 1;             // covisibility weight to join the window
   int max_fixed_keyframes = 0;    // cap on fixed keyframes, most covisible first (0: all)
   bool use_range_priors = true;   // range priors from Keyframe::ranges
@@ -25,6 +28,10 @@ struct LocalBAOptions {
   // candidate exclusion). LiDAR reaches 100 m; 300 m leaves far facades.
   double max_landmark_range_m = 300.0;
   optim::BundleAdjuster::Options solver;
+
+  // Local BA skips the solver's non-robust refinement stage: it cost a third
+  // of local BA's time and did not change the accuracy (docs/results.md, session 7).
+  LocalBAOptions() { solver.refine_iterations = 0; }
 
   template <class V>
   void VisitFields(V& v) {

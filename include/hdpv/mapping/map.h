@@ -25,11 +25,13 @@ namespace hdpv::mapping {
 struct MapOptions {
   double orb_scale_factor = 1.2;  // ORB pyramid scale factor (bearing sigma, view distances)
   int orb_levels = 8;             // ORB pyramid levels
+  double keypoint_sigma_px = 0.5; // keypoint position sigma at octave 0 (px; features.keypoint_sigma_px)
 
   template <class V>
   void VisitFields(V& v) {
     v.Field("orb_scale_factor", orb_scale_factor, "ORB pyramid scale factor");
     v.Field("orb_levels", orb_levels, "ORB pyramid levels");
+    v.Field("keypoint_sigma_px", keypoint_sigma_px, "keypoint position sigma at octave 0 (px)");
   }
   void Check() const;
 };
