@@ -13,7 +13,7 @@ namespace hdpv::mapping {
 struct LocalBAOptions {
   // 6, not 10: with keypoint_sigma_px 0.5 tracking inserts ~1.8x more
   // keyframes; a 6-keyframe window keeps local BA's time per frame while the
-  // extra keyframes halve the rotation error over 25 m (docs/results.md, session 7).
+  // extra keyframes cut the rotation error over 25 m by 28-50 % (docs/results.md, session 7).
   int max_window_keyframes = 6;  // the keyframe + its best covisible (0: all covisible)
   int min_shared = 1;             // covisibility weight to join the window
   int max_fixed_keyframes = 0;    // cap on fixed keyframes, most covisible first (0: all)
