@@ -34,8 +34,10 @@ namespace hdpv::optim {
 // (t1, t2, b) right-handed. Continuous except where it must switch helper axis.
 void TangentBasis(const Eigen::Vector3d& b, Eigen::Vector3d* t1, Eigen::Vector3d* t2);
 
-// Angular standard deviation (rad) of a keypoint detected at `octave` in an
-// equirectangular image `image_height` pixels tall: pi / H * scale_factor^octave.
+// Angular size (rad) of one pixel at `octave` of an equirectangular image
+// `image_height` pixels tall: pi / H * scale_factor^octave. A keypoint's
+// bearing sigma is this times its position sigma in pixels
+// (mapping::Map::BearingSigma, features.keypoint_sigma_px).
 double BearingSigmaRad(int image_height, int octave, double scale_factor);
 
 // Range noise model sigma_d(d) = a + b * d (metres).
