@@ -90,6 +90,8 @@ void LoopClosingOptions::Check() const {
   core::CheckSection("pose", pose);
   core::CheckOption(max_correction_m >= 0, "max_correction_m", "must be >= 0");
   core::CheckOption(max_correction_fraction >= 0, "max_correction_fraction", "must be >= 0");
+  core::CheckOption(max_correction_deg >= 0, "max_correction_deg", "must be >= 0");
+  core::CheckOption(max_correction_deg_per_km >= 0, "max_correction_deg_per_km", "must be >= 0");
   pose_graph.Check();
   ba.Check();
   core::CheckOption(max_time_s >= 0, "max_time_s", "must be >= 0");
@@ -168,11 +170,19 @@ LoopVerification CheckByProjection(const mapping::Map& map, KeyframeId query, Ke
                std::to_string(options.min_pose_inliers);
     return v;
   }
+  const double path_m = PathLength(map, candidate, query);
   const double moved = (probe.CentreInWorld() - q.CentreInWorld()).norm();
-  const double allowed =
-      options.max_correction_m + options.max_correction_fraction * PathLength(map, candidate, query);
+  const double allowed = options.max_correction_m + options.max_correction_fraction * path_m;
   if (moved > allowed) {
     v.reason = "implausible correction: " + std::to_string(moved) + " m > " + std::to_string(allowed) + " m";
+    return v;
+  }
+  v.correction_deg = Eigen::AngleAxisd(probe.cam_from_world.rotation * q.cam_from_world.rotation.inverse()).angle() *
+                     180.0 / M_PI;
+  const double allowed_deg = options.max_correction_deg + options.max_correction_deg_per_km * path_m / 1000.0;
+  if (v.correction_deg > allowed_deg) {
+    v.reason = "implausible correction: " + std::to_string(v.correction_deg) + " deg > " +
+               std::to_string(allowed_deg) + " deg";
     return v;
   }
   v.candidate_from_query = geometry::Sim3d(c.cam_from_world) * geometry::Sim3d(probe.cam_from_world).Inverse();
@@ -456,6 +466,7 @@ LoopResult LoopCloser::Process(mapping::Map* map, KeyframeId kf) {
     result.matches = v.num_matches;
     result.inliers = v.num_inliers;
     result.pose_inliers = v.pose_inliers;
+    result.correction_deg = v.correction_deg;
     result.candidate_from_query = v.candidate_from_query;
     result.scale = v.scale;
     result.rms_m = v.rms_m;

@@ -222,6 +222,32 @@ TEST(LoopCloser, ClosesDriftedRingAndFusesLandmarks) {
   EXPECT_LT(lm_err / n, 0.3);
 }
 
+// The ring's drift turns the query by ~4 deg: a rotation bound below that
+// refuses the loop, naming the bound; the default bound accepts it (above).
+TEST(LoopCloser, RefusesAnImplausibleRotationCorrection) {
+  std::mt19937 rng(5);
+  const Ring ring = MakeRing(60, rng);
+  std::vector<int> identity(ring.points.size());
+  std::iota(identity.begin(), identity.end(), 0);
+  RingMapper mapper(ring, identity, &rng);
+  LoopClosingOptions o = TestOptions();
+  o.max_correction_deg = 2.0;
+  o.max_correction_deg_per_km = 0.0;
+  LoopCloser closer(o, 7, TrainOn(ring));
+  mapping::Map map;
+  int refused = 0;
+  for (int k = 0; k < ring.num_keyframes; ++k) {
+    const LoopResult r = closer.Process(&map, mapper.Add(&map, k));
+    EXPECT_FALSE(r.closed) << "keyframe " << k << " turned " << r.correction_deg << " deg";
+    if (r.reason.find(" deg > 2.0") != std::string::npos) {
+      ++refused;
+      EXPECT_GT(r.correction_deg, 2.0);
+    }
+  }
+  EXPECT_GT(refused, 0);
+  EXPECT_EQ(closer.loops_closed(), 0);
+}
+
 TEST(LoopCloser, RejectsSimilarLookingWrongPlace) {
   std::mt19937 rng(11);
   const Ring ring = MakeRing(60, rng);

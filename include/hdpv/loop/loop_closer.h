@@ -110,8 +110,16 @@ struct LoopClosingOptions {
   // Plausibility: the query may move by at most max_correction_m +
   // max_correction_fraction * (path length from the candidate to the query);
   // a larger jump is more likely a wrong place than drift (RTE is ~1-2 %).
+  // 0.05: ten times the RTE of our runs. A wrong place 100 m away after
+  // 1.2 km of path passed the earlier 0.1 (seqC22, session 7).
   double max_correction_m = 2.0;
-  double max_correction_fraction = 0.1;
+  double max_correction_fraction = 0.05;
+  // The same for the query's rotation: at most max_correction_deg +
+  // max_correction_deg_per_km * (path length in km). Yaw drifts by about
+  // 1 deg per km here (docs/results.md); that wrong place, seen from the
+  // opposite direction, asked for 180 deg with 76 pose inliers.
+  double max_correction_deg = 10.0;
+  double max_correction_deg_per_km = 5.0;
 
   // Correction.
   LoopEssentialGraphOptions pose_graph;
@@ -155,6 +163,9 @@ struct LoopClosingOptions {
     v.Field("max_correction_m", max_correction_m, "m, largest plausible query correction (constant part)");
     v.Field("max_correction_fraction", max_correction_fraction,
             "largest plausible correction per metre of path since the candidate");
+    v.Field("max_correction_deg", max_correction_deg, "deg, largest plausible query rotation correction (constant part)");
+    v.Field("max_correction_deg_per_km", max_correction_deg_per_km,
+            "largest plausible rotation correction per km of path since the candidate (deg)");
     v.Section("pose_graph", pose_graph);
     v.Field("loop_ba", loop_ba, "bundle adjustment over the loop's keyframes and landmarks");
     v.Section("ba", ba);
@@ -181,6 +192,7 @@ struct LoopResult {
   int graph_edges = 0;
   bool graph_usable = false;
   double correction_m = 0;  // how far the query keyframe moved
+  double correction_deg = 0;  // how far the projection check turned the query (deg)
   double time_s = 0;        // whole Process()
   double pose_graph_s = 0;
   double ba_s = 0;
@@ -193,6 +205,7 @@ struct LoopVerification {
   KeyframeId candidate;
   geometry::Sim3d candidate_from_query;  // p_in_candidate = S * p_in_query (rigid once accepted)
   int pose_inliers = 0;                  // projection check
+  double correction_deg = 0;             // rotation of the query's pose by the projection check
   int num_matches = 0;
   int num_inliers = 0;
   double scale = 1;
