@@ -48,12 +48,6 @@ LoopClosingOptions::LoopClosingOptions() {
   consistency.min_consecutive = 2;
   ba.max_window_keyframes = 20;
   ba.solver.refine_iterations = 10;  // the loop BA as measured before local BA dropped the stage
-  // The projection check's inlier counts (min_pose_inliers) and the loop BA
-  // were calibrated with a 2.45 px gate (chi2 5.991 at a 1 px keypoint
-  // sigma); the loop's residual misfit right after the pose graph is larger
-  // than tracking noise. Keep that gate at the 0.5 px default sigma.
-  pose.chi2_threshold = 5.991 * 4;
-  ba.solver.chi2_threshold = 5.991 * 4;
   pose_graph.solver.max_iterations = 20;  // as ORB-SLAM; the propagated correction starts it close
   // Jacobian evaluation dominates the pose graph (autodiff Sim(3) edges);
   // both cores of the target machine halve it. Ceres evaluates residual
@@ -95,6 +89,11 @@ void LoopClosingOptions::Check() const {
   pose_graph.Check();
   ba.Check();
   core::CheckOption(max_time_s >= 0, "max_time_s", "must be >= 0");
+}
+
+double LoopGateScale(const mapping::Map& map) {
+  const double s = map.options().keypoint_sigma_px;
+  return 1.0 / (s * s);
 }
 
 namespace {
@@ -154,7 +153,9 @@ LoopVerification CheckByProjection(const mapping::Map& map, KeyframeId query, Ke
   mo.radius_px = radius_scale * options.projection_radius_px * q.camera.width() / 1024.0;
   mo.max_hamming = options.projection_max_hamming;
   mo.ratio = options.projection_ratio;
-  const optim::PoseOptimizer optimizer(options.pose);
+  optim::PoseOptimizer::Options pose = options.pose;
+  pose.chi2_threshold *= LoopGateScale(map);
+  const optim::PoseOptimizer optimizer(pose);
   int matches = 0;
   int inliers = tracking::SearchAndOptimizePose(map, landmarks, guess, mo, optimizer, &probe, &matches);
   if (inliers >= options.min_pose_inliers) {

@@ -172,7 +172,9 @@ LoopCorrectionStats CorrectLoop(mapping::Map* map, KeyframeId query, const LoopV
 
   // 7. Bundle adjustment over the loop: the query's window now spans both sides.
   if (options.loop_ba) {
-    const mapping::LocalBAStats ba = mapping::RunLocalBundleAdjustment(*map, query, options.ba);
+    mapping::LocalBAOptions ba_options = options.ba;
+    ba_options.solver.chi2_threshold *= LoopGateScale(*map);
+    const mapping::LocalBAStats ba = mapping::RunLocalBundleAdjustment(*map, query, ba_options);
     stats.ba_s = ba.solve_s;
   }
   return stats;

@@ -118,6 +118,13 @@ class RingMapper {
 
 unsigned closed_candidate(const LoopResult& r) { return r.candidate.value; }
 
+// Every point keeps its own appearance (RingMapper's descriptor_of).
+std::vector<int> Identity(const Ring& ring) {
+  std::vector<int> v(ring.points.size());
+  std::iota(v.begin(), v.end(), 0);
+  return v;
+}
+
 Vocabulary TrainOn(const Ring& ring) {
   std::vector<std::vector<Descriptor>> images(20);
   for (size_t j = 0; j < ring.descriptors.size(); ++j) {
@@ -153,8 +160,7 @@ double MaxCentreError(const mapping::Map& map, const Ring& ring, const std::vect
 TEST(LoopCloser, ClosesDriftedRingAndFusesLandmarks) {
   std::mt19937 rng(5);
   const Ring ring = MakeRing(60, rng);
-  std::vector<int> identity(ring.points.size());
-  std::iota(identity.begin(), identity.end(), 0);
+  const std::vector<int> identity = Identity(ring);
   RingMapper mapper(ring, identity, &rng);
   LoopCloser closer(TestOptions(), 7, TrainOn(ring));
   mapping::Map map;
@@ -227,8 +233,7 @@ TEST(LoopCloser, ClosesDriftedRingAndFusesLandmarks) {
 TEST(LoopCloser, RefusesAnImplausibleRotationCorrection) {
   std::mt19937 rng(5);
   const Ring ring = MakeRing(60, rng);
-  std::vector<int> identity(ring.points.size());
-  std::iota(identity.begin(), identity.end(), 0);
+  const std::vector<int> identity = Identity(ring);
   RingMapper mapper(ring, identity, &rng);
   LoopClosingOptions o = TestOptions();
   o.max_correction_deg = 2.0;
@@ -288,8 +293,7 @@ TEST(LoopCloser, RejectsSimilarLookingWrongPlace) {
 TEST(LoopCloser, VerifiesFromThePoseEstimate) {
   std::mt19937 rng(5);
   const Ring ring = MakeRing(60, rng, 0.5);  // ~2.3 deg, ~0.9 m of drift at the end
-  std::vector<int> identity(ring.points.size());
-  std::iota(identity.begin(), identity.end(), 0);
+  const std::vector<int> identity = Identity(ring);
   RingMapper mapper(ring, identity, &rng);
   const Vocabulary vocabulary = TrainOn(ring);
   mapping::Map map;
@@ -324,8 +328,7 @@ TEST(LoopCloser, LargeRingTiming) {
   if (env == nullptr) GTEST_SKIP() << "set HDPV_LOOP_RING_KEYFRAMES";
   std::mt19937 rng(5);
   const Ring ring = MakeRing(std::atoi(env), rng);
-  std::vector<int> identity(ring.points.size());
-  std::iota(identity.begin(), identity.end(), 0);
+  const std::vector<int> identity = Identity(ring);
   RingMapper mapper(ring, identity, &rng);
   LoopCloser closer(TestOptions(), 7, TrainOn(ring));
   mapping::Map map;
@@ -350,8 +353,7 @@ TEST(LoopCloser, LargeRingTiming) {
 TEST(LoopCloser, DisabledAndEmptyDatabase) {
   std::mt19937 rng(3);
   const Ring ring = MakeRing(20, rng);
-  std::vector<int> identity(ring.points.size());
-  std::iota(identity.begin(), identity.end(), 0);
+  const std::vector<int> identity = Identity(ring);
   RingMapper mapper(ring, identity, &rng);
   mapping::Map map;
   const KeyframeId k0 = mapper.Add(&map, 0);

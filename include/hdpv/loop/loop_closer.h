@@ -106,6 +106,10 @@ struct LoopClosingOptions {
   // most 42 (1.7x margin), while true revisits stopped at 78 twice (a seqD
   // opposite-lane and a seqC crossing revisit, both missed at 80).
   int min_pose_inliers = 70;
+  // The chi2 thresholds of `pose` and of `ba.solver` are stated at a 1 px
+  // keypoint sigma: min_pose_inliers and the loop BA were calibrated with that
+  // 2.45 px gate. They are scaled by LoopGateScale at use, so the gate stays
+  // 2.45 px whatever features.keypoint_sigma_px is.
   optim::PoseOptimizer::Options pose;
   // Plausibility: the query may move by at most max_correction_m +
   // max_correction_fraction * (path length from the candidate to the query);
@@ -198,6 +202,10 @@ struct LoopResult {
   double ba_s = 0;
   std::string reason;       // why not closed (empty when closed)
 };
+
+// (1 px / map's keypoint sigma)^2: turns a chi2 threshold stated at a 1 px
+// keypoint sigma into one for the map's bearing sigmas (see `pose` above).
+double LoopGateScale(const mapping::Map& map);
 
 // Geometric verification of one candidate (exposed for tests and tools).
 struct LoopVerification {
