@@ -81,6 +81,8 @@ void LoopClosingOptions::Check() const {
                     "must be in (0, 256]");
   core::CheckOption(projection_ratio > 0 && projection_ratio <= 1, "projection_ratio", "must be in (0, 1]");
   core::CheckOption(min_pose_inliers >= 6, "min_pose_inliers", "must be >= 6");
+  core::CheckOption(min_structure_inliers >= 0, "min_structure_inliers", "must be >= 0");
+  core::CheckOption(std::isfinite(structure_min_z_m), "structure_min_z_m", "must be finite");
   core::CheckSection("pose", pose);
   core::CheckOption(max_correction_m >= 0, "max_correction_m", "must be >= 0");
   core::CheckOption(max_correction_fraction >= 0, "max_correction_fraction", "must be >= 0");
@@ -166,9 +168,22 @@ LoopVerification CheckByProjection(const mapping::Map& map, KeyframeId query, Ke
     inliers = tracking::SearchAndOptimizePose(map, landmarks, refined, mo, optimizer, &probe, &matches);
   }
   v.pose_inliers = inliers;
+  v.pose_matches = matches;
+  v.structure_inliers = 0;
+  for (int f = 0; f < probe.NumFeatures(); ++f) {
+    if (!probe.landmarks[f].Valid()) continue;
+    const Eigen::Vector3d p_in_cam = probe.cam_from_world * map.landmark(probe.landmarks[f]).p_in_world;
+    if (p_in_cam.z() > options.structure_min_z_m) ++v.structure_inliers;
+  }
   if (inliers < options.min_pose_inliers) {
     v.reason = "projection check: " + std::to_string(inliers) + " pose inliers < min_pose_inliers " +
                std::to_string(options.min_pose_inliers);
+    return v;
+  }
+  if (v.structure_inliers < options.min_structure_inliers) {
+    v.reason = "projection check: " + std::to_string(v.structure_inliers) +
+               " pose inliers above the road < min_structure_inliers " +
+               std::to_string(options.min_structure_inliers);
     return v;
   }
   const double path_m = PathLength(map, candidate, query);
@@ -467,6 +482,8 @@ LoopResult LoopCloser::Process(mapping::Map* map, KeyframeId kf) {
     result.matches = v.num_matches;
     result.inliers = v.num_inliers;
     result.pose_inliers = v.pose_inliers;
+    result.pose_matches = v.pose_matches;
+    result.structure_inliers = v.structure_inliers;
     result.correction_deg = v.correction_deg;
     result.candidate_from_query = v.candidate_from_query;
     result.scale = v.scale;

@@ -137,10 +137,11 @@ RunSummary RunSlam(const RunRequest& request) {
   if (options.output.write_map) WriteMapPly(out.File("map.ply"), slam.map());
   if (options.loop_closing.enabled) {
     core::WriteFileAtomically(out.File("loops.csv"), [&](std::ostream& o) {
-      o << "query_frame,candidate_frame,closed,bow_score,inliers_3d,pose_inliers,scale,correction_m,time_s,reason\n";
+      o << "query_frame,candidate_frame,closed,bow_score,inliers_3d,pose_inliers,pose_matches,structure_inliers,scale,correction_m,time_s,reason\n";
       for (const auto& l : slam.loop_records()) {
         o << l.query_frame << "," << l.candidate_frame << "," << (l.result.closed ? 1 : 0) << ","
           << Num(l.result.bow_score) << "," << l.result.inliers << "," << l.result.pose_inliers << ","
+          << l.result.pose_matches << "," << l.result.structure_inliers << ","
           << Num(l.result.scale) << "," << Num(l.result.correction_m) << "," << Num(l.result.time_s) << ",\""
           << l.result.reason << "\"\n";
       }

@@ -221,10 +221,11 @@ void SlamSystem::CloseLoops(KeyframeId kf, FrameRecord* record, StageTimes* time
     }
     rec.result = r;
     loop_records_.push_back(rec);
-    HDPV_LOG_INFO("frame {}: loop {} keyframe {} -> {} (score {:.3f}, {} 3D inliers, {} pose inliers, scale {:.4f}, "
+    HDPV_LOG_INFO("frame {}: loop {} keyframe {} -> {} (score {:.3f}, {} 3D inliers, {} pose inliers ({} above the road), "
+                  "scale {:.4f}, "
                   "moved {:.2f} m, turned {:.2f} deg){}{}",
                   record->id.value, r.closed ? "closed" : "rejected", r.query.value, r.candidate.value, r.bow_score,
-                  r.inliers, r.pose_inliers, r.scale, r.correction_m, r.correction_deg, r.reason.empty() ? "" : ": ", r.reason);
+                  r.inliers, r.pose_inliers, r.structure_inliers, r.scale, r.correction_m, r.correction_deg, r.reason.empty() ? "" : ": ", r.reason);
   }
   if (!r.closed) return;
   // The keyframe moved: move the motion model with it, so the next

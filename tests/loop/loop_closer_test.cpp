@@ -26,7 +26,8 @@ struct Ring {
   std::vector<cv::Mat> descriptors;
 };
 
-Ring MakeRing(int n, std::mt19937& rng, double drift_scale = 1.0) {
+// Points at heights in [z_min, z_max] (m, world z up; the cameras sit at 0).
+Ring MakeRing(int n, std::mt19937& rng, double drift_scale = 1.0, double z_min = -2, double z_max = 8) {
   Ring r;
   r.num_keyframes = n;
   r.radius = std::max(25.0, 2.6 * n / (2 * M_PI));  // ~2.6 m between keyframes
@@ -41,7 +42,7 @@ Ring MakeRing(int n, std::mt19937& rng, double drift_scale = 1.0) {
     xi << 0.002 * t, -0.003 * t, 0.08 * t, 1.5 * t, -1.0 * t, 0.3 * t;  // ~4.6 deg, ~1.8 m at the end
     r.drift.push_back(Rigid3d::Exp(xi));
   }
-  std::uniform_real_distribution<double> ua(0, 2 * M_PI), uz(-2, 8), u(0, 1);
+  std::uniform_real_distribution<double> ua(0, 2 * M_PI), uz(z_min, z_max), u(0, 1);
   for (int j = 0; j < 40 * n; ++j) {
     const double a = ua(rng), rad = u(rng) < 0.5 ? r.radius - 7 - 3 * u(rng) : r.radius + 7 + 3 * u(rng);
     r.points.emplace_back(rad * std::cos(a), rad * std::sin(a), uz(rng));
@@ -251,6 +252,39 @@ TEST(LoopCloser, RefusesAnImplausibleRotationCorrection) {
   }
   EXPECT_GT(refused, 0);
   EXPECT_EQ(closer.loops_closed(), 0);
+}
+
+// The same drifted ring with every point on the road, 2.6 m below the
+// cameras (road markings: they repeat at every intersection). Bearings alone
+// would accept it (the same ring with the check off closes); the structure
+// check refuses it, naming the option.
+TEST(LoopCloser, RefusesALoopSeenOnlyOnTheRoad) {
+  for (const int min_structure : {15, 0}) {
+    std::mt19937 rng(5);
+    const Ring ring = MakeRing(60, rng, 1.0, -2.7, -2.5);
+    const std::vector<int> identity = Identity(ring);
+    RingMapper mapper(ring, identity, &rng);
+    LoopClosingOptions o = TestOptions();
+    o.min_structure_inliers = min_structure;
+    LoopCloser closer(o, 7, TrainOn(ring));
+    mapping::Map map;
+    int refused = 0;
+    for (int k = 0; k < ring.num_keyframes; ++k) {
+      const LoopResult r = closer.Process(&map, mapper.Add(&map, k));
+      if (r.closed) break;
+      if (r.reason.find("< min_structure_inliers 15") != std::string::npos) {
+        ++refused;
+        EXPECT_GE(r.pose_inliers, o.min_pose_inliers);
+        EXPECT_EQ(r.structure_inliers, 0);
+      }
+    }
+    if (min_structure > 0) {
+      EXPECT_GT(refused, 0);
+      EXPECT_EQ(closer.loops_closed(), 0);
+    } else {
+      EXPECT_EQ(closer.loops_closed(), 1) << "the road-only ring must close on bearings alone, else the test proves nothing";
+    }
+  }
 }
 
 TEST(LoopCloser, RejectsSimilarLookingWrongPlace) {

@@ -106,6 +106,13 @@ struct LoopClosingOptions {
   // most 42 (1.7x margin), while true revisits stopped at 78 twice (a seqD
   // opposite-lane and a seqC crossing revisit, both missed at 80).
   int min_pose_inliers = 70;
+  // Of those, at least min_structure_inliers must lie above structure_min_z_m
+  // in the query camera (z up: the panorama is upright): road markings repeat
+  // at every intersection. On seqB 2 km every one of 45 wrong places (70 m to
+  // 1 km away) with 30-106 pose inliers had 0 or 1 above -1 m, almost all on
+  // crosswalks; its true closure had 54 (session 8, docs/results.md).
+  double structure_min_z_m = -1.0;
+  int min_structure_inliers = 15;
   // The chi2 thresholds of `pose` and of `ba.solver` are stated at a 1 px
   // keypoint sigma: min_pose_inliers and the loop BA were calibrated with that
   // 2.45 px gate. They are scaled by LoopGateScale at use, so the gate stays
@@ -163,6 +170,9 @@ struct LoopClosingOptions {
     v.Field("projection_max_hamming", projection_max_hamming, "projection check descriptor threshold (bits)");
     v.Field("projection_ratio", projection_ratio, "projection check best/second-best ratio");
     v.Field("min_pose_inliers", min_pose_inliers, "bearing inliers of the optimised query pose to accept");
+    v.Field("structure_min_z_m", structure_min_z_m,
+            "m, query camera frame (z up): pose inliers above this are on structure, not the road");
+    v.Field("min_structure_inliers", min_structure_inliers, "pose inliers on structure to accept (0: no check)");
     v.Section("pose", pose);
     v.Field("max_correction_m", max_correction_m, "m, largest plausible query correction (constant part)");
     v.Field("max_correction_fraction", max_correction_fraction,
@@ -188,6 +198,8 @@ struct LoopResult {
   int matches = 0;        // descriptor matches of the candidate
   int inliers = 0;        // Sim(3) RANSAC inliers
   int pose_inliers = 0;   // projection check inliers
+  int pose_matches = 0;   // projection check matches the pose was optimised on
+  int structure_inliers = 0;  // pose inliers above the road (see min_structure_inliers)
   geometry::Sim3d candidate_from_query;  // of the verified (or best rejected) candidate
   double scale = 1;       // estimated Sim(3) scale (metric depth: ~1)
   double rms_m = 0;       // RANSAC inlier rms
@@ -213,6 +225,8 @@ struct LoopVerification {
   KeyframeId candidate;
   geometry::Sim3d candidate_from_query;  // p_in_candidate = S * p_in_query (rigid once accepted)
   int pose_inliers = 0;                  // projection check
+  int pose_matches = 0;                  // its matches (before the inlier test)
+  int structure_inliers = 0;             // see LoopResult
   double correction_deg = 0;             // rotation of the query's pose by the projection check
   int num_matches = 0;
   int num_inliers = 0;
