@@ -259,7 +259,7 @@ TEST(LoopCloser, RefusesAnImplausibleRotationCorrection) {
 // would accept it (the same ring with the check off closes); the structure
 // check refuses it, naming the option.
 TEST(LoopCloser, RefusesALoopSeenOnlyOnTheRoad) {
-  for (const int min_structure : {15, 0}) {
+  for (const int min_structure : {10, 0}) {
     std::mt19937 rng(5);
     const Ring ring = MakeRing(60, rng, 1.0, -2.7, -2.5);
     const std::vector<int> identity = Identity(ring);
@@ -272,7 +272,7 @@ TEST(LoopCloser, RefusesALoopSeenOnlyOnTheRoad) {
     for (int k = 0; k < ring.num_keyframes; ++k) {
       const LoopResult r = closer.Process(&map, mapper.Add(&map, k));
       if (r.closed) break;
-      if (r.reason.find("< min_structure_inliers 15") != std::string::npos) {
+      if (r.reason.find("< min_structure_inliers 10") != std::string::npos) {
         ++refused;
         EXPECT_GE(r.pose_inliers, o.min_pose_inliers);
         EXPECT_EQ(r.structure_inliers, 0);

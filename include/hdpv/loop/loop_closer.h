@@ -108,11 +108,12 @@ struct LoopClosingOptions {
   int min_pose_inliers = 70;
   // Of those, at least min_structure_inliers must lie above structure_min_z_m
   // in the query camera (z up: the panorama is upright): road markings repeat
-  // at every intersection. On seqB 2 km every one of 45 wrong places (70 m to
-  // 1 km away) with 30-106 pose inliers had 0 or 1 above -1 m, almost all on
-  // crosswalks; its true closure had 54 (session 8, docs/results.md).
+  // at every intersection. Over seqB 2 km, seqB 7 km, seqD and seqC22, 221
+  // wrong places (68 m to 1 km away) reached 30-106 pose inliers, 16 of them
+  // >= 70, with 0-3 above -1 m (crosswalks); the 11 true closures had 18-78
+  // (session 8, docs/results.md). 10 sits between the two.
   double structure_min_z_m = -1.0;
-  int min_structure_inliers = 15;
+  int min_structure_inliers = 10;
   // The chi2 thresholds of `pose` and of `ba.solver` are stated at a 1 px
   // keypoint sigma: min_pose_inliers and the loop BA were calibrated with that
   // 2.45 px gate. They are scaled by LoopGateScale at use, so the gate stays
