@@ -108,9 +108,9 @@ struct LoopClosingOptions {
   int min_pose_inliers = 70;
   // Of those, at least min_structure_inliers must lie above structure_min_z_m
   // in the query camera (z up: the panorama is upright): road markings repeat
-  // at every intersection. Over seqB 2 km, seqB 7 km, seqD and seqC22, 221
-  // wrong places (68 m to 1 km away) reached 30-106 pose inliers, 16 of them
-  // >= 70, with 0-3 above -1 m (crosswalks); the 11 true closures had 18-78
+  // at every intersection. Over seqB 2 km and 7 km, seqC 8.8 km, seqD and
+  // seqC22, 334 wrong places reached 30-106 pose inliers, 24 of them >= 70,
+  // with 0-3 above -1 m (crosswalks); the 22 true closures had 18-78
   // (session 8, docs/results.md). 10 sits between the two.
   double structure_min_z_m = -1.0;
   int min_structure_inliers = 10;
