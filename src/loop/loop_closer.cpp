@@ -9,6 +9,7 @@
 #include <unordered_set>
 
 #include "hdpv/core/error.h"
+#include "hdpv/geometry/rigid3.h"
 #include "hdpv/tracking/projection_matcher.h"
 
 #ifndef HDPV_DATA_DIR
@@ -193,8 +194,7 @@ LoopVerification CheckByProjection(const mapping::Map& map, KeyframeId query, Ke
     v.reason = "implausible correction: " + std::to_string(moved) + " m > " + std::to_string(allowed) + " m";
     return v;
   }
-  v.correction_deg = Eigen::AngleAxisd(probe.cam_from_world.rotation * q.cam_from_world.rotation.inverse()).angle() *
-                     180.0 / M_PI;
+  v.correction_deg = geometry::RotationDistanceDeg(q.cam_from_world, probe.cam_from_world);
   const double allowed_deg = options.max_correction_deg + options.max_correction_deg_per_km * path_m / 1000.0;
   if (v.correction_deg > allowed_deg) {
     v.reason = "implausible correction: " + std::to_string(v.correction_deg) + " deg > " +
