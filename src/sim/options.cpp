@@ -1,10 +1,15 @@
 #include "hdpv/sim/options.h"
 
+#include <cmath>
 #include <sstream>
 
 namespace hdpv::sim {
 
 using core::CheckOption;
+
+// Camera-frame azimuth (deg) of the vehicle's right-hand side with the YUTO
+// calibration (param_b): camera x looks backwards, so the right is at +90.
+constexpr double kRightSideAzimuthDeg = 90;
 
 void TownOptions::Check() const {
   CheckOption(style == "urban" || style == "residential" || style == "parking", "style",
@@ -68,6 +73,45 @@ void LidarOptions::Check() const {
   CheckOption(min_range_m >= 0 && max_range_m > min_range_m, "max_range_m", "need 0 <= min_range_m < max_range_m");
   CheckOption(start_offset_s >= 0 && start_offset_s < 1.0 / rate_hz, "start_offset_s",
               "must be in [0, 1 / rate_hz)");
+  CheckOption(sector_center_deg >= -360 && sector_center_deg <= 360, "sector_center_deg", "must be in [-360, 360]");
+  CheckOption(sector_width_deg > 0 && sector_width_deg <= 360, "sector_width_deg", "must be in (0, 360]");
+  CheckOption(beam_stride >= 1 && beam_stride <= 8, "beam_stride", "must be in [1, 8]");
+  CheckOption(range_noise_per_m >= 0 && range_noise_per_m <= 0.05, "range_noise_per_m", "must be in [0, 0.05]");
+}
+
+void EgoOptions::Check() const {
+  CheckOption(black_band_fraction > 0.5 && black_band_fraction <= 1, "black_band_fraction", "must be in (0.5, 1]");
+  CheckOption(body_length_m > 1 && body_length_m < 12, "body_length_m", "must be in (1, 12)");
+  CheckOption(body_width_m > 0.5 && body_width_m < 4, "body_width_m", "must be in (0.5, 4)");
+  CheckOption(body_height_m > 0.2 && body_height_m < cabin_height_m, "body_height_m",
+              "must be in (0.2, cabin_height_m)");
+  CheckOption(cabin_length_m > 0.5 && cabin_length_m <= body_length_m, "cabin_length_m",
+              "must be in (0.5, body_length_m]");
+  CheckOption(cabin_width_m > 0.5 && cabin_width_m <= body_width_m, "cabin_width_m", "must be in (0.5, body_width_m]");
+  CheckOption(cabin_height_m < rack_height_m, "cabin_height_m", "must be below rack_height_m");
+  CheckOption(std::fabs(offset_forward_m) < 0.5 * body_length_m, "offset_forward_m",
+              "must be within half the body length");
+  CheckOption(rack_height_m < 3.5, "rack_height_m", "must be < 3.5");
+}
+
+void TrafficOptions::Check() const {
+  CheckOption(cars_per_km >= 0 && cars_per_km <= 100, "cars_per_km", "must be in [0, 100]");
+  CheckOption(pedestrians_per_km >= 0 && pedestrians_per_km <= 500, "pedestrians_per_km", "must be in [0, 500]");
+  CheckOption(car_min_speed_mps > 0 && car_max_speed_mps >= car_min_speed_mps && car_max_speed_mps <= 30,
+              "car_max_speed_mps", "need 0 < car_min_speed_mps <= car_max_speed_mps <= 30");
+  CheckOption(pedestrian_speed_mps > 0 && pedestrian_speed_mps <= 4, "pedestrian_speed_mps", "must be in (0, 4]");
+}
+
+void ArtefactOptions::Check() const {
+  CheckOption(exposure_jump_probability >= 0 && exposure_jump_probability <= 1, "exposure_jump_probability",
+              "must be in [0, 1]");
+  CheckOption(exposure_jump_max >= 0 && exposure_jump_max <= 2, "exposure_jump_max", "must be in [0, 2]");
+  CheckOption(white_balance_variation >= 0 && white_balance_variation < 0.5, "white_balance_variation",
+              "must be in [0, 0.5)");
+  CheckOption(seam_gain_variation >= 0 && seam_gain_variation < 0.5, "seam_gain_variation", "must be in [0, 0.5)");
+  CheckOption(vignetting >= 0 && vignetting <= 1, "vignetting", "must be in [0, 1]");
+  CheckOption(motion_blur_exposure_s >= 0 && motion_blur_exposure_s <= 0.1, "motion_blur_exposure_s",
+              "must be in [0, 0.1]");
 }
 
 void PerspectiveOptions::Check() const {
@@ -81,7 +125,6 @@ void PerspectiveOptions::Check() const {
 
 void SimOptions::Check() const {
   CheckOption(mode == "panorama" || mode == "perspective", "mode", "must be panorama or perspective");
-  CheckOption(!moving_cars, "moving_cars", "dynamic traffic is not implemented yet");
   auto section = [](const char* name, const auto& o) {
     try {
       o.Check();
@@ -93,14 +136,45 @@ void SimOptions::Check() const {
   section("route", route);
   section("camera", camera);
   section("lidar", lidar);
+  section("ego", ego);
+  section("traffic", traffic);
+  section("artefacts", artefacts);
   section("perspective", perspective);
 }
 
-std::vector<std::string> PresetNames() { return {"sample", "seqA", "seqB", "seqC", "seqD", "perspective"}; }
+std::vector<std::string> PresetNames() { return {"sample", "seqA", "seqB", "seqC", "seqD", "yuto", "perspective"}; }
+
+namespace {
+
+// The rig traits every real YUTO sequence has: the ego car in view and the
+// LiDAR on one side of the panorama only (../shared/yuto/README.md).
+void RealRig(SimOptions* o) {
+  o->ego.enabled = true;
+  o->lidar.sector_center_deg = kRightSideAzimuthDeg;
+  o->lidar.sector_width_deg = 160;
+}
+
+// What a real street adds: traffic, camera artefacts, a sparser and noisier
+// LiDAR at range.
+void RealStreet(SimOptions* o) {
+  o->traffic.cars_per_km = 12;
+  o->traffic.pedestrians_per_km = 25;
+  o->artefacts.exposure_jump_probability = 0.03;
+  o->artefacts.exposure_jump_max = 0.5;
+  o->artefacts.white_balance_variation = 0.06;
+  o->artefacts.glare = true;
+  o->artefacts.seam_gain_variation = 0.08;
+  o->artefacts.vignetting = 0.35;
+  o->artefacts.motion_blur_exposure_s = 0.008;
+  o->lidar.range_noise_per_m = 0.001;
+}
+
+}  // namespace
 
 SimOptions PresetOptions(const std::string& name) {
   SimOptions o;
   if (name == "sample") {
+    RealRig(&o);
     // A block loop driven once and its first street driven again: the
     // revisit a loop closer must find (same road, same direction).
     o.route.pattern = "sample";
@@ -154,6 +228,19 @@ SimOptions PresetOptions(const std::string& name) {
     o.route.grid_x = 10;
     o.route.grid_y = 8;
     o.route.loops = 4;
+  } else if (name == "yuto") {
+    // Every real trait on, in a town and route of its own: 2 km of random
+    // driving with block loops, the ego car, one-sided and sparser LiDAR,
+    // traffic, pedestrians and the camera's artefacts.
+    RealRig(&o);
+    RealStreet(&o);
+    o.town.block_x_m = 75;
+    o.town.block_y_m = 60;
+    o.route.pattern = "random_loops";
+    o.route.length_m = 2000;
+    o.route.grid_x = 10;
+    o.route.grid_y = 8;
+    o.route.loops = 3;
   } else if (name == "perspective") {
     o.mode = "perspective";
     o.route.pattern = "random_loops";

@@ -324,14 +324,15 @@ std::vector<LidarPoint> Renderer::ScanWithPoses(const std::vector<geometry::Rigi
       const Eigen::Matrix3d rot = poses[j].rotation.toRotationMatrix();
       const Vector3f o = poses[j].translation.cast<float>();
       const double az = 2 * M_PI * j / n;
-      for (int k = 0; k < beams; ++k) {
+      for (int k = 0; k < beams; k += lo.beam_stride) {
         const double e = elev[k] * M_PI / 180;
         const Eigen::Vector3d d_s(std::cos(e) * std::cos(az), std::cos(e) * std::sin(az), std::sin(e));
         const Vector3f d = (rot * d_s).cast<float>();
         const Impl::Hit h = impl_->Cast(o, d, static_cast<float>(lo.max_range_m), false);
         if (!h.hit) continue;
         const std::uint64_t id = static_cast<std::uint64_t>(j) * beams + k;
-        const double range = h.t + lo.range_noise_m * HashGaussian(scan_seed, id, 0);
+        const double sigma = lo.range_noise_m + lo.range_noise_per_m * h.t;
+        const double range = h.t + sigma * HashGaussian(scan_seed, id, 0);
         if (range < lo.min_range_m || range > lo.max_range_m) continue;
         const Vector3f p = o + h.t * d;
         const Surface& s = impl_->town->mesh.surfaces[impl_->town->mesh.triangle_surface[h.prim]];

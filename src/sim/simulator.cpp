@@ -61,6 +61,24 @@ FrameLook Look(const SimOptions& o, std::uint64_t k, double t) {
   return look;
 }
 
+}  // namespace
+
+std::vector<LidarPoint> KeepSector(std::vector<LidarPoint> points, const geometry::Rigid3d& cam_from_lidar,
+                                   const LidarOptions& o) {
+  if (o.sector_width_deg >= 360) return points;
+  const double half = 0.5 * o.sector_width_deg * M_PI / 180, centre = o.sector_center_deg * M_PI / 180;
+  size_t kept = 0;
+  for (const LidarPoint& p : points) {
+    const Eigen::Vector3d in_cam = cam_from_lidar * Eigen::Vector3d(p.x, p.y, p.z);
+    const double az = std::atan2(in_cam.y(), in_cam.x());
+    if (std::fabs(std::remainder(az - centre, 2 * M_PI)) <= half) points[kept++] = p;
+  }
+  points.resize(kept);
+  return points;
+}
+
+namespace {
+
 struct Paths {
   fs::path calib, textures;
 };
@@ -83,6 +101,7 @@ void WritePanoramaSequence(const SimOptions& o, const Town& town, const VehicleT
   if (o.write_depth) fs::create_directories(dir / "depth_gt");
   const geometry::Rigid3d imu_from_cam = calib.imu_from_cam();
   const geometry::Rigid3d imu_from_lidar = calib.imu_from_lidar();
+  const geometry::Rigid3d cam_from_lidar = imu_from_cam.Inverse() * imu_from_lidar;
   (void)town;
 
   const int frames = static_cast<int>(std::floor(traj.length() / o.camera.spacing_m + 1e-9)) + 1;
@@ -104,7 +123,8 @@ void WritePanoramaSequence(const SimOptions& o, const Town& town, const VehicleT
         const double tf = o.lidar.motion_distortion ? t + (fraction - 0.5) * period : t;
         return traj.WorldFromVehicle(tf) * imu_from_lidar;
       };
-      const std::vector<LidarPoint> pts = renderer.Scan(pose, Hash(o.seed, 0x5ca9, next_scan));
+      const std::vector<LidarPoint> pts =
+          KeepSector(renderer.Scan(pose, Hash(o.seed, 0x5ca9, next_scan)), cam_from_lidar, o.lidar);
       const double gps = o.gps_start_s + t;
       const auto name = static_cast<long long>(std::llround(gps * 1e9));
       WriteBytes(dir / "LidarData" / (std::to_string(name) + ".bin"), pts.data(), pts.size() * sizeof(LidarPoint));

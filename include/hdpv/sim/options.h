@@ -132,6 +132,13 @@ struct LidarOptions {
   double max_range_m = 100;
   double start_offset_s = 0.037;    // first scan time after the first panorama
   bool motion_distortion = false;   // true: each azimuth taken at its own firing time
+  // Real YUTO: the tilted scanner's returns fall on one side of the panorama
+  // only. Returns whose bearing in the camera frame has an azimuth
+  // (atan2(y, x), the panorama's longitude) outside this sector are dropped.
+  double sector_center_deg = 0;     // camera-frame azimuth of the sector's centre
+  double sector_width_deg = 360;    // 360: the whole ring
+  int beam_stride = 1;              // keep every n-th of the 32 beams (2: 16 beams)
+  double range_noise_per_m = 0;     // extra range sigma per metre of range (noise grows with range)
 
   template <class V>
   void VisitFields(V& v) {
@@ -143,6 +150,93 @@ struct LidarOptions {
     v.Field("start_offset_s", start_offset_s, "first scan time after the first panorama (s)");
     v.Field("motion_distortion", motion_distortion,
             "false: whole scan at its timestamp; true: spin-time distortion, timestamp = mid-revolution");
+    v.Field("sector_center_deg", sector_center_deg,
+            "centre of the azimuth sector (camera frame, deg) whose returns are kept");
+    v.Field("sector_width_deg", sector_width_deg, "width of that sector (deg; 360 = all returns)");
+    v.Field("beam_stride", beam_stride, "keep every n-th beam (1 = all 32, 2 = 16)");
+    v.Field("range_noise_per_m", range_noise_per_m, "range noise sigma added per metre of range (m/m)");
+  }
+  void Check() const;
+};
+
+// The ego vehicle seen by its own panoramic camera (real YUTO,
+// ../shared/yuto/README.md): the white car body below the camera, the mast
+// and the LiDAR head, and a black band below black_band_fraction * H where no
+// sensor looks. Boxes in the vehicle (IMU) frame: x forward, y right, z down,
+// z = 0 at the IMU; heights here are above the road. depth_gt is 0 there.
+struct EgoOptions {
+  bool enabled = false;
+  double black_band_fraction = 0.8;  // rows below this fraction of the height are black (1 = none)
+  double body_length_m = 4.9;        // lower body (bumper to bumper)
+  double body_width_m = 1.9;
+  double body_height_m = 1.0;        // top of the lower body (hood / trunk) above the road
+  double cabin_length_m = 2.5;
+  double cabin_width_m = 1.7;
+  double cabin_height_m = 1.55;      // roof above the road
+  double offset_forward_m = 0.4;     // body centre ahead of the IMU
+  double rack_height_m = 1.75;       // top of the roof rack carrying the sensor mast
+
+  template <class V>
+  void VisitFields(V& v) {
+    v.Field("enabled", enabled, "draw the ego vehicle (body, rack, mast, LiDAR head) and the black band");
+    v.Field("black_band_fraction", black_band_fraction, "rows below this fraction of the height are black (1 = none)");
+    v.Field("body_length_m", body_length_m, "lower body length (m)");
+    v.Field("body_width_m", body_width_m, "lower body width (m)");
+    v.Field("body_height_m", body_height_m, "top of the lower body above the road (m)");
+    v.Field("cabin_length_m", cabin_length_m, "cabin length (m)");
+    v.Field("cabin_width_m", cabin_width_m, "cabin width (m)");
+    v.Field("cabin_height_m", cabin_height_m, "roof above the road (m)");
+    v.Field("offset_forward_m", offset_forward_m, "body centre ahead of the IMU (m)");
+    v.Field("rack_height_m", rack_height_m, "top of the roof rack above the road (m)");
+  }
+  void Check() const;
+};
+
+// Moving road users along the driven route: cars in the ego lane ahead and
+// behind (leading / following) and in the opposite lane (oncoming), and
+// pedestrians on the sidewalks. Each appears in the images, the LiDAR and
+// depth_gt at that sensor's own time.
+struct TrafficOptions {
+  double cars_per_km = 0;            // moving cars per km of route in each direction (0: none)
+  double pedestrians_per_km = 0;     // pedestrians per km of route, both sidewalks (0: none)
+  double car_min_speed_mps = 3;
+  double car_max_speed_mps = 10;
+  double pedestrian_speed_mps = 1.4;
+
+  template <class V>
+  void VisitFields(V& v) {
+    v.Field("cars_per_km", cars_per_km, "moving cars per km of route, each direction (0 = none)");
+    v.Field("pedestrians_per_km", pedestrians_per_km, "walking pedestrians per km of route (0 = none)");
+    v.Field("car_min_speed_mps", car_min_speed_mps, "slowest moving car (m/s)");
+    v.Field("car_max_speed_mps", car_max_speed_mps, "fastest moving car (m/s)");
+    v.Field("pedestrian_speed_mps", pedestrian_speed_mps, "walking speed (m/s)");
+  }
+  void Check() const;
+};
+
+// Camera artefacts of a real Ladybug-type panorama. They change pixels only:
+// geometry, poses, LiDAR and depth_gt never depend on them.
+struct ArtefactOptions {
+  double exposure_jump_probability = 0;  // per frame: auto-exposure steps to a new level
+  double exposure_jump_max = 0.5;        // largest relative step (log scale, +-)
+  double white_balance_variation = 0;    // per-channel gain drift amplitude (relative)
+  bool glare = false;                    // sun glare: halo, veiling and streak round the sun
+  double seam_gain_variation = 0;        // per-sensor gain spread of the 5 side + 1 top sensors (relative)
+  double vignetting = 0;                 // light fall-off at each sensor's field edge (0..1)
+  double motion_blur_exposure_s = 0;     // shutter time of the motion blur from the true flow (0: none)
+
+  template <class V>
+  void VisitFields(V& v) {
+    v.Field("exposure_jump_probability", exposure_jump_probability,
+            "per-frame probability that auto-exposure steps to a new level");
+    v.Field("exposure_jump_max", exposure_jump_max, "largest exposure step (relative, log scale)");
+    v.Field("white_balance_variation", white_balance_variation, "per-channel gain drift amplitude (relative)");
+    v.Field("glare", glare, "sun glare round the sun's image");
+    v.Field("seam_gain_variation", seam_gain_variation,
+            "gain spread of the Ladybug's sensors, seen as stitching seams (relative)");
+    v.Field("vignetting", vignetting, "light fall-off towards each sensor's field edge (0..1)");
+    v.Field("motion_blur_exposure_s", motion_blur_exposure_s,
+            "shutter time of the motion blur along the true image flow (s, 0 = none)");
   }
   void Check() const;
 };
@@ -174,11 +268,13 @@ struct SimOptions {
   double gps_start_s = 412345.0;    // GPSTime of the first panorama (s of week)
   double utm_east_m = 625000, utm_north_m = 4847000, utm_height_m = 190;  // local origin
   bool write_depth = true;
-  bool moving_cars = false;         // not implemented yet; Check() refuses true
   TownOptions town;
   RouteOptions route;
   CameraOptions camera;
   LidarOptions lidar;
+  EgoOptions ego;
+  TrafficOptions traffic;
+  ArtefactOptions artefacts;
   PerspectiveOptions perspective;
 
   template <class V>
@@ -191,17 +287,19 @@ struct SimOptions {
     v.Field("utm_north_m", utm_north_m, "UTM northing of the local origin (m)");
     v.Field("utm_height_m", utm_height_m, "height of the local origin (m)");
     v.Field("write_depth", write_depth, "write depth_gt/<stem>.png");
-    v.Field("moving_cars", moving_cars, "dynamic traffic (not implemented: must be false)");
     v.Section("town", town);
     v.Section("route", route);
     v.Section("camera", camera);
     v.Section("lidar", lidar);
+    v.Section("ego", ego);
+    v.Section("traffic", traffic);
+    v.Section("artefacts", artefacts);
     v.Section("perspective", perspective);
   }
   void Check() const;
 };
 
-// Valid preset names: sample, seqA, seqB, seqC, seqD, perspective.
+// Valid preset names: sample, seqA, seqB, seqC, seqD, yuto, perspective.
 std::vector<std::string> PresetNames();
 // The options of a preset. InputError listing the valid names when unknown.
 SimOptions PresetOptions(const std::string& name);

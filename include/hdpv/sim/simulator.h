@@ -13,8 +13,11 @@
 #include <cstddef>
 #include <filesystem>
 #include <string>
+#include <vector>
 
+#include "hdpv/geometry/rigid3.h"
 #include "hdpv/sim/options.h"
+#include "hdpv/sim/renderer.h"
 
 namespace hdpv::sim {
 
@@ -28,6 +31,12 @@ struct RunStats {
 
 // The repository's data folder (compile-time HDPV_DATA_DIR).
 std::filesystem::path DataDir();
+
+// The returns of one scan whose bearing in the camera frame lies inside the
+// azimuth sector of `o` (lidar.sector_center_deg +- sector_width_deg / 2;
+// all of them at 360 deg): the one-sided overlap of the real YUTO rig.
+std::vector<LidarPoint> KeepSector(std::vector<LidarPoint> points, const geometry::Rigid3d& cam_from_lidar,
+                                   const LidarOptions& o);
 
 // Generates the sequence. The output is built in "<out>.tmp-<pid>" and renamed
 // to out at the very end, so an interrupted run never leaves a complete-looking
