@@ -23,6 +23,7 @@ void FeatureExtractorOptions::Check() const {
   CheckOption(grid_cols >= 1 && grid_cols <= 1024, "grid_cols", "must be in [1, 1024]");
   CheckOption(grid_rows >= 1 && grid_rows <= 1024, "grid_rows", "must be in [1, 1024]");
   core::CheckSection("sky", sky);
+  core::CheckSection("ego_mask", ego_mask);
   CheckOption(oversample >= 1.0 && oversample <= 20.0, "oversample", "must be in [1, 20]");
   CheckOption(mask_top_fraction >= 0 && mask_top_fraction < 1, "mask_top_fraction", "must be in [0, 1)");
   CheckOption(mask_bottom_fraction >= 0 && mask_top_fraction + mask_bottom_fraction < 1,
@@ -36,6 +37,11 @@ FeatureExtractor::FeatureExtractor(const Options& options) : options_(options) {
     HDPV_INPUT_CHECK(!mask_png_.empty(),
                      options_.mask_path << ": cannot read the feature mask (features.mask_path)");
   }
+}
+
+void FeatureExtractor::SetMaskImage(const cv::Mat& usable) {
+  HDPV_CHECK(usable.type() == CV_8U && !usable.empty(), "SetMaskImage: CV_8U mask expected");
+  mask_png_ = usable.clone();
 }
 
 cv::Mat FeatureExtractor::Mask(int width, int height) const {

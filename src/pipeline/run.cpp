@@ -2,6 +2,9 @@
 
 #include <sys/resource.h>
 
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+
 #include <cmath>
 #include <fstream>
 #include <iomanip>
@@ -13,6 +16,7 @@
 #include "hdpv/eval/evaluate.h"
 #include "hdpv/eval/loop_eval.h"
 #include "hdpv/io/trajectory.h"
+#include "hdpv/pipeline/ego_vehicle.h"
 #include "hdpv/pipeline/report.h"
 #include "hdpv/pipeline/run_output.h"
 #include "hdpv/pipeline/slam_system.h"
@@ -48,6 +52,14 @@ void WriteMapPly(const std::filesystem::path& path, const mapping::Map& map) {
           << static_cast<float>(lm.p_in_world.z()) << " " << r << " " << g << " " << b << " "
           << lm.NumObservations() << "\n";
     }
+  });
+}
+
+void WritePng(const std::filesystem::path& path, const cv::Mat& image) {
+  std::vector<uchar> png;
+  HDPV_CHECK(cv::imencode(".png", image, png), "PNG encoding failed");
+  core::WriteFileAtomically(path, [&](std::ostream& o) {
+    o.write(reinterpret_cast<const char*>(png.data()), static_cast<std::streamsize>(png.size()));
   });
 }
 
@@ -98,6 +110,24 @@ RunSummary RunSlam(const RunRequest& request) {
                 dataset.calibration().ccp_path.string());
 
   SlamSystem slam(options, dataset.cam_from_lidar());
+  std::optional<EgoVehicle> ego;
+  if (options.features.ego_mask.enabled && options.features.mask_path.empty()) {
+    ego = FindEgoVehicle(dataset, options.features.ego_mask);
+    cv::Mat usable;
+    cv::bitwise_not(ego->mask.vehicle, usable);
+    slam.SetFeatureMask(usable);
+    WritePng(out.File("ego_mask.png"), usable);
+    if (std::getenv("HDPV_EGO_DEBUG")) {
+      cv::Mat c8, g8;
+      ego->mask.coherence.convertTo(c8, CV_8U, 255);
+      ego->mask.mean_gradient.convertTo(g8, CV_8U, 20);
+      WritePng(out.File("ego_coherence.png"), c8);
+      WritePng(out.File("ego_gradient.png"), g8);
+    }
+    HDPV_LOG_INFO("ego vehicle: {:.1f} % of the panorama masked ({} frames compared, {} static pixels, {:.1f} s); "
+                  "written to ego_mask.png (255 = usable, usable as features.mask_path)",
+                  100 * ego->mask.fraction, ego->mask.frames_used, ego->mask.static_pixels, ego->seconds);
+  }
   core::Progress progress("hdpv_slam", dataset.size(), options.output.progress);
   const std::vector<double> stamps = dataset.Timestamps();
   for (size_t i = 0; i < dataset.size(); ++i) {
@@ -187,6 +217,10 @@ RunSummary RunSlam(const RunRequest& request) {
        << ",\n  \"map_points\": " << summary.map_points << ",\n  \"landmarks_from_depth\": " << st.landmarks_from_depth
        << ",\n  \"landmarks_triangulated\": " << st.landmarks_triangulated
        << ",\n  \"features_with_depth_fraction\": " << Num(st.sum_or_fraction / n)
+       << ",\n  \"ego_mask\": {\"source\": \""
+       << (ego ? "estimated" : (options.features.mask_path.empty() ? "none" : "mask_path")) << "\", \"fraction\": "
+       << Num(ego ? ego->mask.fraction : 0.0) << ", \"frames_compared\": " << (ego ? ego->mask.frames_used : 0)
+       << "}"
        << ",\n  \"up_prior\": {\"enabled\": " << (options.mapping.up_prior.enabled ? "true" : "false")
        << ", \"keyframes_measured\": " << st.up_measured << ", \"keyframes_refused\": " << st.up_refused << "}"
        << ",\n  \"depth_association\": {\"enabled\": " << (options.depth_association.enabled ? "true" : "false")
@@ -253,6 +287,14 @@ RunSummary RunSlam(const RunRequest& request) {
                    {"peak memory (MB)", Num(PeakRssMb(), 4)}};
     rin.stage_ms = stage_ms;
     rin.config_yaml = config_yaml;
+    if (ego) {
+      rin.ego_mask_png_base64 = PngBase64(ego->overlay);
+      std::ostringstream cap;
+      cap << std::fixed << std::setprecision(1) << "Found from " << ego->mask.frames_used
+          << " frames spread over the sequence: " << 100 * ego->mask.fraction
+          << " % of the panorama (red) gets no features. Written as ego_mask.png.";
+      rin.ego_mask_caption = cap.str();
+    }
     const std::string html = RenderReportHtml(rin);
     core::WriteFileAtomically(out.File("report.html"), [&](std::ostream& o) { o << html; });
   }

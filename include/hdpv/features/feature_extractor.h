@@ -10,7 +10,8 @@
 // Keypoints stay 31 level pixels (the ORB patch) off the top and bottom of
 // every level, and off the left/right too without wrap_seam. Masked out: the
 // top mask_top_fraction of rows (sky), the bottom mask_bottom_fraction
-// (vehicle body), and zero pixels of an optional mask PNG (resized to the
+// (0 by default), and zero pixels of an optional mask PNG or of the
+// ego-vehicle mask found from the sequence (SetMaskImage; resized to the
 // frame with nearest neighbour); a corner is tested at its level-0 pixel.
 // Also masked (sky.enabled): corners closer to the sky than sky.margin_px *
 // scale^level (sky_mask.h), because skyline corners are not scene points.
@@ -43,6 +44,7 @@
 #include <vector>
 
 #include "hdpv/core/config.h"
+#include "hdpv/features/ego_mask.h"
 #include "hdpv/features/sky_mask.h"
 #include "hdpv/geometry/equirect_camera.h"
 
@@ -59,11 +61,14 @@ struct FeatureExtractorOptions {
   int grid_rows = 16;              // grid cells down the image
   double oversample = 3.0;         // FAST candidates kept per cell for Harris ranking, times its share
   double mask_top_fraction = 0.1;  // rows from the top that get no features (sky)
-  double mask_bottom_fraction = 0.2;  // rows from the bottom that get no features (vehicle body)
+  // Rows from the bottom without features. 0: the ego vehicle is found from
+  // the sequence instead (ego_mask.h), its outline being curved.
+  double mask_bottom_fraction = 0.0;
   std::string mask_path;           // optional PNG, non-zero = usable; empty = none
   bool wrap_seam = true;           // detect across the left/right seam
   bool parallel = true;            // pyramid levels in parallel (cv::parallel_for_); same result either way
   SkyMaskOptions sky;              // no corners near the sky (sky_mask.h)
+  EgoMaskOptions ego_mask;         // no corners on the ego vehicle (ego_mask.h; off when mask_path is set)
   // Standard deviation of a keypoint's position at octave 0 (px; times
   // scale_factor^octave above): the bearing sigma of every residual and gate
   // downstream. Matched keypoints of consecutive generated panoramas differ
@@ -88,6 +93,7 @@ struct FeatureExtractorOptions {
     v.Field("wrap_seam", wrap_seam, "detect and describe across the left/right seam");
     v.Field("parallel", parallel, "process pyramid levels in parallel (identical results)");
     v.Section("sky", sky);
+    v.Section("ego_mask", ego_mask);
     v.Field("keypoint_sigma_px", keypoint_sigma_px,
             "keypoint position sigma at octave 0 (px, times scale_factor^octave): the bearing sigma of tracking and BA");
   }
@@ -116,6 +122,10 @@ class FeatureExtractor {
 
   // The usable-pixel mask for a width x height frame (CV_8U, 255 = usable).
   cv::Mat Mask(int width, int height) const;
+
+  // Replaces the mask PNG's pixels (non-zero = usable; resized to each frame
+  // with nearest neighbour): the ego-vehicle mask found from the sequence.
+  void SetMaskImage(const cv::Mat& usable);
 
   const Options& options() const { return options_; }
 

@@ -19,6 +19,8 @@ struct ReportInput {
   std::vector<std::pair<std::string, std::string>> metrics;  // name, value
   std::vector<std::pair<std::string, double>> stage_ms;      // stage, mean ms per frame
   std::string config_yaml;
+  std::string ego_mask_png_base64;  // the ego-vehicle mask over a frame; empty: none
+  std::string ego_mask_caption;
 };
 
 std::string RenderReportHtml(const ReportInput& input);

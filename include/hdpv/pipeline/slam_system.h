@@ -60,6 +60,10 @@ class SlamSystem {
  public:
   SlamSystem(const SlamOptions& options, const geometry::Rigid3d& cam_from_lidar);
 
+  // Pixels where no feature may be taken (255 = usable), e.g. all but the
+  // ego vehicle; replaces features.mask_path's image.
+  void SetFeatureMask(const cv::Mat& usable) { extractor_.SetMaskImage(usable); }
+
   // Processes one loaded frame. load_ms is the time spent reading it.
   void ProcessFrame(const io::Frame& frame, double load_ms);
   // A frame that could not be read: recorded as skipped.

@@ -1,0 +1,61 @@
+#include "hdpv/pipeline/ego_vehicle.h"
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "hdpv/core/error.h"
+#include "hdpv/core/logging.h"
+#include "hdpv/core/progress.h"
+
+namespace hdpv::pipeline {
+
+EgoVehicle FindEgoVehicle(const io::YutoDataset& dataset, const features::EgoMaskOptions& options) {
+  core::Stopwatch sw;
+  features::EgoMaskEstimator estimator(options);
+  const size_t n = dataset.size();
+  const size_t want = std::min<size_t>(n, static_cast<size_t>(options.frames));
+  cv::Mat last;
+  for (size_t k = 0; k < want; ++k) {
+    // Centres of `want` equal parts of the sequence.
+    const size_t i = std::min(n - 1, (2 * k + 1) * n / (2 * want));
+    const cv::Mat image = cv::imread(dataset.image_path(i).string(), cv::IMREAD_COLOR);
+    if (image.empty() || image.cols != dataset.image_width() || image.rows != dataset.image_height()) {
+      HDPV_LOG_WARN("ego mask: {} unreadable or of another size, passed over", dataset.image_path(i).string());
+      continue;
+    }
+    estimator.Add(image);
+    last = image;
+  }
+  HDPV_INPUT_CHECK(estimator.frames() >= 4, "ego mask: only " << estimator.frames()
+                                                               << " readable panoramas to compare (need 4); set "
+                                                                  "features.ego_mask.enabled=false or give "
+                                                                  "features.mask_path");
+  EgoVehicle out;
+  out.mask = estimator.Estimate();
+  cv::Mat tint(last.size(), CV_8UC3, cv::Scalar(40, 40, 220));
+  cv::Mat blended;
+  cv::addWeighted(last, 0.45, tint, 0.55, 0, blended);
+  out.overlay = last.clone();
+  blended.copyTo(out.overlay, out.mask.vehicle);
+  out.seconds = sw.ElapsedMs() / 1000.0;
+  return out;
+}
+
+std::string PngBase64(const cv::Mat& image) {
+  std::vector<uchar> png;
+  HDPV_CHECK(cv::imencode(".png", image, png), "PNG encoding failed");
+  static const char* kAlphabet = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+  std::string out;
+  out.reserve((png.size() + 2) / 3 * 4);
+  for (size_t i = 0; i < png.size(); i += 3) {
+    const unsigned b0 = png[i], b1 = i + 1 < png.size() ? png[i + 1] : 0, b2 = i + 2 < png.size() ? png[i + 2] : 0;
+    const unsigned v = (b0 << 16) | (b1 << 8) | b2;
+    out += kAlphabet[(v >> 18) & 63];
+    out += kAlphabet[(v >> 12) & 63];
+    out += i + 1 < png.size() ? kAlphabet[(v >> 6) & 63] : '=';
+    out += i + 2 < png.size() ? kAlphabet[v & 63] : '=';
+  }
+  return out;
+}
+
+}  // namespace hdpv::pipeline
