@@ -10,6 +10,7 @@
 #include "hdpv/core/error.h"
 #include "hdpv/geometry/equirect_camera.h"
 #include "hdpv/sim/random.h"
+#include "artefacts.h"
 #include "render_internal.h"
 
 namespace hdpv::sim {
@@ -142,7 +143,9 @@ struct Renderer::Impl {
       img = blurred(cv::Rect(pad, pad, linear.cols, linear.rows));
     }
     bgr->create(img.rows, img.cols, CV_8UC3);
-    const float gain = static_cast<float>(look.gain);
+    // White balance folds into the gain per channel (exactly look.gain when off).
+    float gain[3];
+    for (int ch = 0; ch < 3; ++ch) gain[ch] = static_cast<float>(look.gain * look.channel_gain[ch]);
     const float noise = static_cast<float>(options.camera.noise_sigma);
     tbb::parallel_for(tbb::blocked_range<int>(0, img.rows), [&](const tbb::blocked_range<int>& rows) {
       for (int y = rows.begin(); y < rows.end(); ++y) {
@@ -151,7 +154,7 @@ struct Renderer::Impl {
         for (int x = 0; x < img.cols; ++x) {
           const std::uint64_t h = Hash(look.frame_seed, static_cast<std::uint64_t>(y) * img.cols + x);
           for (int ch = 0; ch < 3; ++ch) {
-            float v = Display(in[x][ch] * gain);
+            float v = Display(in[x][ch] * gain[ch]);
             if (noise > 0) {
               // Shot-like: a bit more noise in bright pixels. Irwin-Hall sum of
               // four 16-bit uniforms: close to Gaussian, no transcendentals.
@@ -247,11 +250,13 @@ void Renderer::RenderPanorama(const geometry::Rigid3d& world_from_cam, const Fra
   // Reused between calls: fresh 6 MB buffers every frame cost page faults.
   // (Plain references: inside the TBB lambda a thread_local name would mean
   // the worker's own, empty, instance.)
-  thread_local cv::Mat linear_buffer, depth_buffer;
+  thread_local cv::Mat linear_buffer, depth_buffer, ego_buffer;
   cv::Mat& linear = linear_buffer;
   cv::Mat& dep = depth_buffer;
+  cv::Mat& ego = ego_buffer;  // 255: the pixel shows the ego vehicle or the black band (none drawn yet)
   linear.create(h, w, CV_32FC3);
   dep.create(h, w, CV_32F);
+  ego = cv::Mat::zeros(h, w, CV_8U);
   const float pixel_angle = static_cast<float>(2 * M_PI / w);
   // Bearings of the pixel centres (col + 0.5, row + 0.5) factor into a row
   // part (polar angle) and a column part (longitude).
@@ -279,7 +284,30 @@ void Renderer::RenderPanorama(const geometry::Rigid3d& world_from_cam, const Fra
     }
   });
   if (depth) dep.copyTo(*depth);
-  if (bgr) impl_->Develop(linear, look, true, bgr);
+  if (!bgr) return;
+  const ArtefactOptions& art = options_.artefacts;
+  if (!detail::AnyPanoramaArtefact(art)) {
+    impl_->Develop(linear, look, true, bgr);
+    return;
+  }
+  detail::PanoramaArtefactFrame frame;
+  frame.seed = options_.seed;
+  frame.frame_index = look.frame_index;
+  frame.depth = &dep;
+  frame.ego = &ego;
+  frame.open_from_cam = look.cam_at_open_from_cam;
+  frame.close_from_cam = look.cam_at_close_from_cam;
+  if (art.glare && !impl_->Occluded(o, impl_->sun_dir)) {
+    // A cloud in front of the sun dims its disk in the sky render; the glare
+    // goes with it (the disk alone is ~6.5 in red, a cloud ~0.9).
+    const Vector3f sky = detail::SkyColor(impl_->textures, impl_->sun_dir, impl_->sun_dir, o, drift,
+                                          impl_->cloud_height);
+    const float clear = std::clamp((sky.x() - 1.0f) / 5.0f, 0.0f, 1.0f);
+    frame.sun_visible = clear > 0;
+    frame.sun_in_cam = (rot.transpose() * impl_->sun_dir).normalized();
+    frame.glare_strength = clear * detail::GlareStrength(std::asin(std::clamp(impl_->sun_dir.z(), -1.0f, 1.0f)));
+  }
+  impl_->Develop(detail::ApplyPanoramaArtefacts(art, frame, &linear), look, true, bgr);
 }
 
 void Renderer::RenderPinhole(const geometry::Rigid3d& world_from_cam, double fx, double fy, double cx, double cy,

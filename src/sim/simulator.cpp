@@ -18,6 +18,7 @@
 #include "hdpv/sim/renderer.h"
 #include "hdpv/sim/town.h"
 #include "hdpv/sim/trajectory.h"
+#include "artefacts.h"
 
 #ifndef HDPV_DATA_DIR
 #define HDPV_DATA_DIR "data"
@@ -58,7 +59,25 @@ FrameLook Look(const SimOptions& o, std::uint64_t k, double t) {
   const double e = o.camera.exposure_variation;
   const double p1 = 2 * M_PI * HashUniform(o.seed, 0xe1), p2 = 2 * M_PI * HashUniform(o.seed, 0xe2);
   look.gain = std::exp(std::log1p(e) * (0.7 * std::sin(2 * M_PI * t / 53.0 + p1) + 0.3 * std::sin(2 * M_PI * t / 11.0 + p2)));
+  look.frame_index = k;
+  const ArtefactOptions& a = o.artefacts;
+  if (a.exposure_jump_probability > 0 || a.white_balance_variation > 0) {
+    const detail::CameraResponse r = detail::AutoExposureAndWhiteBalance(a, o.seed, k, t);
+    look.gain *= std::exp(r.log_exposure);
+    look.channel_gain = r.channel_gain;
+  }
   return look;
+}
+
+// The camera's motion over the shutter, centred on the frame's time t: the
+// blur then spreads symmetrically about the ground-truth pose instead of
+// trailing it by half the shutter.
+void SetShutterMotion(const SimOptions& o, const VehicleTrajectory& traj, const geometry::Rigid3d& imu_from_cam,
+                      const geometry::Rigid3d& world_from_cam, double t, FrameLook* look) {
+  const double half = 0.5 * o.artefacts.motion_blur_exposure_s;
+  if (half <= 0) return;
+  look->cam_at_open_from_cam = (traj.WorldFromVehicle(t - half) * imu_from_cam).Inverse() * world_from_cam;
+  look->cam_at_close_from_cam = (traj.WorldFromVehicle(t + half) * imu_from_cam).Inverse() * world_from_cam;
 }
 
 }  // namespace
@@ -143,8 +162,9 @@ void WritePanoramaSequence(const SimOptions& o, const Town& town, const VehicleT
     char stem[32];
     std::snprintf(stem, sizeof(stem), "pano_%06d", k);
     cv::Mat bgr, depth;
-    renderer.RenderPanorama(world_from_cam, Look(o, static_cast<std::uint64_t>(k), t), &bgr,
-                            o.write_depth ? &depth : nullptr);
+    FrameLook look = Look(o, static_cast<std::uint64_t>(k), t);
+    SetShutterMotion(o, traj, imu_from_cam, world_from_cam, t, &look);
+    renderer.RenderPanorama(world_from_cam, look, &bgr, o.write_depth ? &depth : nullptr);
     WriteJpeg(dir / "PanoramicImages" / (std::string(stem) + ".jpg"), bgr, o.camera.jpeg_quality);
     if (o.write_depth) io::WriteDepthPng(dir / "depth_gt" / (std::string(stem) + ".png"), depth);
     const double gps = o.gps_start_s + t;

@@ -5,6 +5,7 @@
 // azimuths) and noise is a hash of (seed, frame, pixel), so the output does
 // not depend on the thread schedule.
 #include <Eigen/Core>
+#include <array>
 #include <memory>
 #include <opencv2/core.hpp>
 #include <vector>
@@ -20,6 +21,13 @@ struct FrameLook {
   std::uint64_t frame_seed = 0;  // noise stream of this frame
   double gain = 1.0;             // exposure x gain
   double time_s = 0.0;           // the frame's time (the clouds drift)
+  // Camera artefacts (options.artefacts; the defaults change nothing).
+  std::uint64_t frame_index = 0;                   // per-frame wobble of the Ladybug sensor gains
+  std::array<double, 3> channel_gain = {1, 1, 1};  // white balance (R G B), on top of gain
+  // Poses of the camera at shutter open and close in the frame's camera
+  // (cam_at_open_from_cam); the shutter is centred on time_s. Identity: no
+  // motion blur.
+  geometry::Rigid3d cam_at_open_from_cam, cam_at_close_from_cam;
 };
 
 struct LidarPoint {
