@@ -73,6 +73,7 @@ EvalResult Evaluate(const io::Trajectory& gt, const io::Trajectory& est, Pairing
     r.t.push_back(gt[i].t);
   }
   r.ate = ComputeAte(pg, pe, alignment);
+  r.scale = ComputeScaleError(g, e);
   // RTE/RRE are invariant to a rigid alignment but not to scale: with sim3 the
   // estimate is scaled first, so that a monocular run is judged on its shape.
   if (alignment == Alignment::kSim3) {
@@ -98,6 +99,9 @@ std::string FormatTable(const EvalResult& r) {
     std::snprintf(buf, sizeof(buf), "scale      %.6f\n", r.ate.gt_from_est.scale);
     os << buf;
   }
+  std::snprintf(buf, sizeof(buf), "scale err  %+.3f %%   (median over %zu windows of %.0f m)\n", 100 * r.scale.median,
+                r.scale.count, r.scale.window_m);
+  os << buf;
   std::snprintf(buf, sizeof(buf), "RTE        %.4f %%   RRE %.6f deg/m   (%zu sub-trajectories)\n",
                 r.kitti.rte_percent, r.kitti.rre_deg_per_m, r.kitti.n_pairs);
   os << buf;
@@ -126,6 +130,8 @@ std::string ToJson(const EvalResult& r) {
   os << "  \"ate_min_m\": " << Num(s.min) << ",\n";
   os << "  \"ate_max_m\": " << Num(s.max) << ",\n";
   os << "  \"sim3_scale\": " << Num(r.ate.gt_from_est.scale) << ",\n";
+  os << "  \"scale_error_percent\": " << Num(100 * r.scale.median) << ",\n";
+  os << "  \"scale_error_windows\": " << r.scale.count << ",\n";
   os << "  \"rte_percent\": " << Num(r.kitti.rte_percent) << ",\n";
   os << "  \"rre_deg_per_m\": " << Num(r.kitti.rre_deg_per_m) << ",\n";
   os << "  \"n_pairs\": " << r.kitti.n_pairs << ",\n";

@@ -75,6 +75,32 @@ void KittiOptions::Check() const {
   core::CheckOption(step_frames >= 1, "step_frames", "must be >= 1");
 }
 
+ScaleError ComputeScaleError(const std::vector<geometry::Rigid3d>& gt, const std::vector<geometry::Rigid3d>& est,
+                             double window_m) {
+  HDPV_CHECK(gt.size() == est.size(), "ComputeScaleError: " << gt.size() << " vs " << est.size() << " poses");
+  HDPV_CHECK(window_m > 0, "ComputeScaleError: window must be > 0");
+  ScaleError r;
+  r.window_m = window_m;
+  const std::vector<double> dist = PathDistances(gt);
+  std::vector<double> ratios;
+  size_t j = 0;
+  for (size_t i = 0; i < gt.size(); ++i) {
+    j = std::max(j, i);
+    while (j < gt.size() && dist[j] - dist[i] < window_m) ++j;
+    if (j >= gt.size()) break;
+    const double g = (gt[j].translation - gt[i].translation).norm();
+    if (g < 0.25 * window_m) continue;  // a U-turn within the window: no displacement to compare
+    ratios.push_back((est[j].translation - est[i].translation).norm() / g);
+  }
+  r.count = ratios.size();
+  if (ratios.empty()) {
+    r.median = std::numeric_limits<double>::quiet_NaN();
+    return r;
+  }
+  r.median = ComputeStats(ratios).median - 1.0;
+  return r;
+}
+
 std::vector<double> PathDistances(const std::vector<geometry::Rigid3d>& poses) {
   std::vector<double> dist(poses.size(), 0.0);
   for (std::size_t i = 1; i < poses.size(); ++i) {

@@ -282,6 +282,8 @@ void SlamSystem::ProcessFrame(const io::Frame& frame, double load_ms) {
     }
     times.tracking = sw.ElapsedMs();
     record.inliers = tr.inliers;
+    HDPV_LOG_DEBUG("frame {}: {} matches, {} inliers{}", frame.index, tr.matches, tr.inliers,
+                   tr.need_keyframe ? ", keyframe" : "");
     if (tr.recovery_yaw_deg != 0) {
       HDPV_LOG_INFO("frame {}: tracked from a guess yawed by {:.0f} deg ({} inliers)", frame.index,
                     tr.recovery_yaw_deg, tr.inliers);

@@ -62,6 +62,10 @@ const fs::path& SharedSequence() {
     o.lidar.azimuth_steps = 1800;
     o.camera.width = 512;  // depth pixels small enough for the LiDAR comparison
     o.camera.height = 256;
+    // The clean rig: these tests check geometry against the whole view and
+    // ring (the ego vehicle and the LiDAR sector: rig_test.cpp).
+    o.ego.enabled = false;
+    o.lidar.sector_width_deg = 360;
     sim::RunSimulation(o, d, false, false);
     return d;
   }();

@@ -40,6 +40,7 @@ struct EvalResult {
   std::size_t n_poses = 0;          // associated pairs used
   AteResult ate;
   KittiResult kitti;
+  ScaleError scale;  // local scale error over 50 m windows (before any alignment)
   // Per associated frame: gt timestamp, gt path distance (m) and ATE error (m),
   // i.e. the translation error along the path.
   std::vector<double> t, path_distance_m;

@@ -85,6 +85,19 @@ struct KittiResult {
 // Cumulative ground-truth path distance per frame (dist[0] = 0), as the devkit.
 std::vector<double> PathDistances(const std::vector<geometry::Rigid3d>& poses);
 
+// Local scale error: for each frame i, the frame j where the ground-truth
+// path from i first reaches window_m; ratio = |est_j - est_i| / |gt_j - gt_i|
+// (straight-line displacements, so it needs no alignment). Median of the
+// ratios minus 1 (+0.01: the estimate 1 % too long); NaN when the path is
+// shorter than the window. count: windows used.
+struct ScaleError {
+  double window_m = 50;
+  double median = 0;
+  std::size_t count = 0;
+};
+ScaleError ComputeScaleError(const std::vector<geometry::Rigid3d>& gt, const std::vector<geometry::Rigid3d>& est,
+                             double window_m = 50);
+
 // gt and est are world_from_cam poses of the same frames (same size).
 KittiResult ComputeKittiErrors(const std::vector<geometry::Rigid3d>& gt,
                                const std::vector<geometry::Rigid3d>& est,
