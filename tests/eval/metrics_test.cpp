@@ -236,3 +236,33 @@ TEST(Evaluate, JsonHasTheRequiredKeys) {
 
 }  // namespace
 }  // namespace hdpv::eval
+
+namespace hdpv::eval {
+namespace {
+
+TEST(ScaleError, ExactForAScaledAndMovedCopyOfTheTruth) {
+  std::vector<geometry::Rigid3d> gt, est;
+  const geometry::Rigid3d moved(Eigen::Quaterniond(Eigen::AngleAxisd(0.7, Eigen::Vector3d(0.2, 0.3, 1).normalized())),
+                                Eigen::Vector3d(5, -2, 1));
+  for (int i = 0; i < 400; ++i) {
+    // A gentle curve driven at 0.8 m per frame.
+    const double s = 0.8 * i, a = s / 120.0;
+    const geometry::Rigid3d p(Eigen::Quaterniond::Identity(),
+                              Eigen::Vector3d(120 * std::sin(a), 120 * (1 - std::cos(a)), 0));
+    gt.push_back(p);
+    geometry::Rigid3d e = p;
+    e.translation *= 1.01;
+    est.push_back(moved * e);
+  }
+  const ScaleError r = ComputeScaleError(gt, est);
+  EXPECT_NEAR(r.median, 0.01, 1e-12);
+  EXPECT_GT(r.count, 300u);
+  EXPECT_NEAR(ComputeScaleError(gt, gt).median, 0.0, 1e-12);
+  // Shorter than the window: NaN, no windows.
+  const std::vector<geometry::Rigid3d> shortg(gt.begin(), gt.begin() + 20), shorte(est.begin(), est.begin() + 20);
+  EXPECT_TRUE(std::isnan(ComputeScaleError(shortg, shorte).median));
+  EXPECT_EQ(ComputeScaleError(shortg, shorte).count, 0u);
+}
+
+}  // namespace
+}  // namespace hdpv::eval
