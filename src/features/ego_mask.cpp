@@ -113,8 +113,6 @@ EgoMask EgoMaskEstimator::Estimate() const {
     vehicle = padded(cv::Rect(margin, margin, w, h)).clone();
   }
   out.vehicle = vehicle;
-  out.coherence = sum_vec / cv::max(sum_mag_, 1e-3f);
-  out.mean_gradient = sum_mag_ / frames_;
   out.fraction = static_cast<double>(cv::countNonZero(vehicle)) / (static_cast<double>(w) * h);
   out.frames_used = frames_;
   return out;

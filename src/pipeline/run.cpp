@@ -112,18 +112,17 @@ RunSummary RunSlam(const RunRequest& request) {
   SlamSystem slam(options, dataset.cam_from_lidar());
   std::optional<EgoVehicle> ego;
   if (options.features.ego_mask.enabled && options.features.mask_path.empty()) {
-    ego = FindEgoVehicle(dataset, options.features.ego_mask);
+    // From the whole recording, not just the frames selected for this run:
+    // a short selection moves too little for the scene to average out.
+    io::DatasetOptions whole = options.dataset;
+    whole.first_frame = 0;
+    whole.last_frame = -1;
+    whole.frame_step = 1;
+    ego = FindEgoVehicle(io::YutoDataset::Open(whole), options.features.ego_mask);
     cv::Mat usable;
     cv::bitwise_not(ego->mask.vehicle, usable);
     slam.SetFeatureMask(usable);
     WritePng(out.File("ego_mask.png"), usable);
-    if (std::getenv("HDPV_EGO_DEBUG")) {
-      cv::Mat c8, g8;
-      ego->mask.coherence.convertTo(c8, CV_8U, 255);
-      ego->mask.mean_gradient.convertTo(g8, CV_8U, 20);
-      WritePng(out.File("ego_coherence.png"), c8);
-      WritePng(out.File("ego_gradient.png"), g8);
-    }
     HDPV_LOG_INFO("ego vehicle: {:.1f} % of the panorama masked ({} frames compared, {} static pixels, {:.1f} s); "
                   "written to ego_mask.png (255 = usable, usable as features.mask_path)",
                   100 * ego->mask.fraction, ego->mask.frames_used, ego->mask.static_pixels, ego->seconds);

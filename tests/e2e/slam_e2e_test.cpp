@@ -1,6 +1,8 @@
 // End-to-end regression on a generated sequence. The sequence is made once per
 // build folder (build/e2e/seq) and reused; the SLAM runs are redone each time.
 #include <gtest/gtest.h>
+
+#include <cmath>
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
@@ -82,6 +84,13 @@ TEST(SlamE2E, AccuracyWithinRegressionThresholds) {
   EXPECT_LE(rte, t["rte_percent"].as<double>()) << "RTE regressed";
   EXPECT_LE(rre, t["rre_deg_per_m"].as<double>()) << "RRE regressed";
   EXPECT_LE(lost, t["max_frames_lost"].as<double>()) << "frames lost";
+  EXPECT_LE(std::fabs(JsonNumber(m, "scale_error_percent")), t["max_abs_scale_error_percent"].as<double>())
+      << "scale error regressed";
+  // The ego vehicle was found (the sample has it in view) and written out.
+  EXPECT_TRUE(fs::exists(out / "ego_mask.png"));
+  EXPECT_GE(JsonNumber(m, "fraction"), t["ego_mask_fraction_min"].as<double>());
+  EXPECT_LE(JsonNumber(m, "fraction"), t["ego_mask_fraction_max"].as<double>());
+  EXPECT_NE(Read(out / "report.html").find("Ego-vehicle mask"), std::string::npos);
   // The trajectory has one pose per tracked frame, every frame tracked.
   EXPECT_EQ(JsonNumber(m, "frames_tracked"), JsonNumber(m, "frames") - lost);
   // The up prior had a measurement on most keyframes (a street has many vertical edges).

@@ -1,12 +1,22 @@
 # CI regression thresholds for tests/e2e (hdpv_slam with config/sample.yaml,
 # the default full configuration, on `hdpv_sim --preset sample --seed 3
 # --length 130 --width 1024 --height 512`).
-# How they were set: measured values on that sequence (see the comment on each
-# line), plus headroom of about 50% so that a change which really degrades
-# tracking fails while ordinary variation between library versions passes.
-# Tighten them when the pipeline gets better; never loosen one to make a
-# change pass without saying why in the commit.
-ate_rmse_m: 0.09       # measured 0.0582 m (2026-12-14, loop closing on, no loop closed); 0.0477 m (2026-12-16, curvature-bounded driving line); 0.0469 m (2026-12-16, drifting clouds); 0.0516 m (session 4 clean-clone CI; session 3's binary gives the same on that sequence); 0.0623 m (session 5: pyramid coordinates fixed, sky mask); 0.0530 m (session 6); 0.0682 m (session 7: keypoint sigma 0.5 px, 70 keyframes)
-rte_percent: 0.30      # measured 0.190 % (sub-trajectories 25..150 m); 0.204 % (2026-12-16); 0.243 % (drifting clouds); 0.230 % (session 4); 0.228 % (session 5); 0.244 % (session 6); 0.231 % (session 7)
-rre_deg_per_m: 0.0050  # measured 0.00551 deg/m; 0.00567 (2026-12-16); 0.00510 (drifting clouds); 0.00532 (session 4); 0.00559 (session 5); 0.0048 (session 6); 0.00330 (session 7: tightened from 0.0085)
+# The sample preset has the real rig's traits (ego vehicle in the panorama,
+# LiDAR on one side only; ../shared/yuto/README.md) since commit "sample and CI
+# sequence with the real rig": the figures before it were on a clean rig
+# (ATE 0.068 m, RTE 0.231 %, RRE 0.0033 deg/m, git log of this file) and are
+# not comparable.
+# How they were set: the measured value (comment on each line) plus about 50 %
+# headroom, so that a change which really degrades tracking fails while
+# ordinary variation between library versions passes. Tighten them when the
+# pipeline gets better; never loosen one to make a change pass without saying
+# why in the commit.
+ate_rmse_m: 0.32       # measured 0.209 m (2026-12-18)
+rte_percent: 1.0       # measured 0.683 % (sub-trajectories 25..150 m)
+rre_deg_per_m: 0.0070  # measured 0.00463 deg/m
+max_abs_scale_error_percent: 0.95  # measured -0.621 % (median over 50 m windows)
 max_frames_lost: 0
+# The ego-vehicle mask found from the sequence: the black band is 20 % of the
+# panorama, the body, rack, LiDAR head and margin another ~23 % (measured 0.430).
+ego_mask_fraction_min: 0.30
+ego_mask_fraction_max: 0.55

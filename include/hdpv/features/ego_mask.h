@@ -11,8 +11,10 @@
 // along the sequence (distance-triggered panoramas, so every pair is metres
 // apart), a pixel's image gradient g_k keeps its direction where the image
 // content is fixed to the camera, and averages out where the scene moves past.
-// Coherence |sum g_k| / sum |g_k| is 1 for a static edge whatever the
-// exposure of each frame, and ~1/sqrt(K) for the moving scene. A pixel is
+// Coherence |sum v_k| / sum |v_k| of the double-angle vectors v_k (|g_k|
+// long, at twice g_k's angle, so that an edge counts the same whichever side
+// is brighter: a dark post against sky and facades) is 1 for a static edge
+// whatever the exposure of each frame, and ~1/sqrt(K) for the moving scene. A pixel is
 //  - static: mean |g| >= min_gradient (above the sensor noise) and coherence
 //    >= min_coherence;
 //  - dark: never brighter than dark_max in any frame (the black band, where
@@ -62,8 +64,6 @@ struct EgoMask {
   double fraction = 0;    // of the image's pixels
   int frames_used = 0;
   int static_pixels = 0;  // before connection / filling
-  cv::Mat coherence;      // CV_32F |sum g| / sum |g| (diagnostics)
-  cv::Mat mean_gradient;  // CV_32F mean |g| (diagnostics)
 };
 
 // Accumulates frames (BGR or grey, all of one size) and estimates the mask.
