@@ -2,7 +2,8 @@
 // as hdpv_sim renders them per frame (file writing excluded; see the
 // hdpv_sim summary line for end-to-end frames/s). Run with
 //   sim_bench --benchmark_min_time=2
-// and TBB uses every core; restrict with taskset to measure on 2 cores.
+// and TBB uses every core; restrict with taskset to measure on 2 cores. The
+// second argument turns on the yuto preset's traffic (cars and pedestrians).
 #include <benchmark/benchmark.h>
 
 #include <map>
@@ -27,19 +28,20 @@ struct World {
   io::YutoCalibration calib;
 };
 
-World& GetWorld(int width) {
-  static std::map<int, std::unique_ptr<World>> worlds;
-  auto& w = worlds[width];
+World& GetWorld(int width, bool traffic) {
+  static std::map<std::pair<int, bool>, std::unique_ptr<World>> worlds;
+  auto& w = worlds[{width, traffic}];
   if (!w) {
     w = std::make_unique<World>();
     w->options = sim::PresetOptions("sample");
+    if (traffic) w->options.traffic = sim::PresetOptions("yuto").traffic;
     w->options.camera.width = width;
     w->options.camera.height = width / 2;
     w->options.town.texture_dir = (sim::DataDir() / "textures").string();
     w->town = sim::BuildTown(w->options);
     w->traj = std::make_unique<sim::VehicleTrajectory>(w->town.route_centre, w->town.route_node_arclength,
                                                        w->options.route, w->options.seed);
-    w->renderer = std::make_unique<sim::Renderer>(w->town, w->options);
+    w->renderer = std::make_unique<sim::Renderer>(w->town, w->options, w->traj.get());
     const auto calib_dir = sim::DataDir() / "calib" / "param_b";
     w->calib = io::LoadYutoCalibration(calib_dir / "lidar.lcp", calib_dir / "camera.ccp");
   }
@@ -47,7 +49,7 @@ World& GetWorld(int width) {
 }
 
 void BM_PanoramaWithDepthAndTwoScans(benchmark::State& state) {
-  World& w = GetWorld(static_cast<int>(state.range(0)));
+  World& w = GetWorld(static_cast<int>(state.range(0)), state.range(1) != 0);
   const auto imu_from_cam = w.calib.imu_from_cam(), imu_from_lidar = w.calib.imu_from_lidar();
   double t = 5;
   std::uint64_t k = 0;
@@ -60,7 +62,7 @@ void BM_PanoramaWithDepthAndTwoScans(benchmark::State& state) {
     for (int s = 0; s < 2; ++s) {
       const double ts = t + 0.1 * s;
       auto pose = [&](double) { return w.traj->WorldFromVehicle(ts) * imu_from_lidar; };
-      benchmark::DoNotOptimize(w.renderer->Scan(pose, k * 2 + s));
+      benchmark::DoNotOptimize(w.renderer->Scan(pose, [&](double) { return ts; }, k * 2 + s));
     }
     benchmark::DoNotOptimize(bgr.data);
     t += 0.2;
@@ -70,7 +72,12 @@ void BM_PanoramaWithDepthAndTwoScans(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations());
   state.counters["frames_per_s"] = benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
 }
-BENCHMARK(BM_PanoramaWithDepthAndTwoScans)->Arg(1024)->Arg(2000)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_PanoramaWithDepthAndTwoScans)
+    ->Args({1024, 0})
+    ->Args({1024, 1})
+    ->Args({2000, 0})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
 }  // namespace
 

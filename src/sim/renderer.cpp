@@ -5,11 +5,14 @@
 
 #include <cmath>
 #include <limits>
+#include <mutex>
 #include <opencv2/imgproc.hpp>
 
 #include "hdpv/core/error.h"
 #include "hdpv/geometry/equirect_camera.h"
 #include "hdpv/sim/random.h"
+#include "hdpv/sim/traffic.h"
+#include "hdpv/sim/trajectory.h"
 #include "artefacts.h"
 #include "render_internal.h"
 
@@ -36,14 +39,29 @@ struct Renderer::Impl {
   Vector3f sun_color{3.0f, 2.85f, 2.6f};
   Vector3f sky_ambient{0.55f, 0.62f, 0.75f};
 
+  std::unique_ptr<Traffic> traffic;  // null: no moving agents
+  // The agents at the time and place of the frame being rendered: set by
+  // BeginFrame before the pixel loop (under frame_mutex, so two frames
+  // rendered at once do not mix), read by Trace and Occluded.
+  std::mutex frame_mutex;
+  AgentSet frame_agents;
+
+  std::unique_lock<std::mutex> BeginFrame(double t, const Eigen::Vector3d& camera) {
+    std::unique_lock<std::mutex> lock(frame_mutex);
+    if (traffic) traffic->Collect(t, camera, Traffic::kCullRadiusM, &frame_agents);
+    return lock;
+  }
+
   struct Hit {
     bool hit = false;
     float t = 0;
     unsigned prim = 0;
-    Vector3f n;  // unit, facing the ray origin
+    int agent = -1;  // box of the AgentSet cast against; -1: the town mesh
+    Vector3f n;      // unit, facing the ray origin
   };
 
-  Hit Cast(const Vector3f& o, const Vector3f& d, float tfar, bool coherent) const {
+  // The nearest of the town's hit and the agents' (when given).
+  Hit Cast(const Vector3f& o, const Vector3f& d, float tfar, bool coherent, const AgentSet* agents = nullptr) const {
     RTCIntersectContext ic;
     rtcInitIntersectContext(&ic);
     if (coherent) ic.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
@@ -63,16 +81,26 @@ struct Renderer::Impl {
     rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
     rtcIntersect1(scene, &ic, &rh);
     Hit h;
-    if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return h;
-    h.hit = true;
-    h.t = rh.ray.tfar;
-    h.prim = rh.hit.primID;
-    h.n = Vector3f(rh.hit.Ng_x, rh.hit.Ng_y, rh.hit.Ng_z).normalized();
-    if (h.n.dot(d) > 0) h.n = -h.n;
+    if (rh.hit.geomID != RTC_INVALID_GEOMETRY_ID) {
+      h.hit = true;
+      h.t = rh.ray.tfar;
+      h.prim = rh.hit.primID;
+      h.n = Vector3f(rh.hit.Ng_x, rh.hit.Ng_y, rh.hit.Ng_z).normalized();
+      if (h.n.dot(d) > 0) h.n = -h.n;
+    }
+    AgentSet::Hit ah;
+    if (agents && agents->Intersect(o, d, h.hit ? h.t : tfar, &ah)) {
+      h.hit = true;
+      h.t = ah.t;
+      h.agent = ah.box;
+      h.n = ah.normal.dot(d) > 0 ? Vector3f(-ah.normal) : ah.normal;
+    }
     return h;
   }
 
+  // Towards d from o, is anything in the way: the town or the frame's agents.
   bool Occluded(const Vector3f& o, const Vector3f& d) const {
+    if (frame_agents.Occluded(o, d, std::numeric_limits<float>::infinity())) return true;
     RTCIntersectContext ic;
     rtcInitIntersectContext(&ic);
     RTCRay r;
@@ -98,16 +126,23 @@ struct Renderer::Impl {
   // drift: CloudDrift of the frame's time.
   Vector3f Trace(const Vector3f& o, const Vector3f& d, float pixel_angle, const Eigen::Vector2f& drift,
                  float* depth) const {
-    const Hit h = Cast(o, d, std::numeric_limits<float>::infinity(), true);
+    const Hit h = Cast(o, d, std::numeric_limits<float>::infinity(), true, &frame_agents);
     if (!h.hit) {
       *depth = 0;
       return detail::SkyColor(textures, d, sun_dir, o, drift, cloud_height);
     }
     *depth = h.t;
     const Vector3f p = o + h.t * d;
-    const Surface& s = town->mesh.surfaces[town->mesh.triangle_surface[h.prim]];
-    const float cosi = std::max(0.15f, std::fabs(h.n.dot(d)));
-    const detail::ShadeResult sr = detail::ShadeSurface(ctx, s, p, h.n, h.t * pixel_angle / cosi);
+    detail::ShadeResult sr;
+    if (h.agent >= 0) {
+      const AgentShade a = ShadeAgent(frame_agents.box(h.agent), p, h.n);
+      sr.albedo = a.albedo;
+      sr.specular = a.specular;
+    } else {
+      const Surface& s = town->mesh.surfaces[town->mesh.triangle_surface[h.prim]];
+      const float cosi = std::max(0.15f, std::fabs(h.n.dot(d)));
+      sr = detail::ShadeSurface(ctx, s, p, h.n, h.t * pixel_angle / cosi);
+    }
     const float ndl = h.n.dot(sun_dir);
     float sun = 0;
     if (ndl > 0) {
@@ -191,10 +226,15 @@ struct Renderer::Impl {
   }
 };
 
-Renderer::Renderer(const Town& town, const SimOptions& options) : impl_(new Impl), options_(options) {
+Renderer::Renderer(const Town& town, const SimOptions& options, const VehicleTrajectory* ego)
+    : impl_(new Impl), options_(options) {
   Impl& m = *impl_;
   m.town = &town;
   m.options = options;
+  if (Traffic::Enabled(options.traffic)) {
+    HDPV_CHECK(ego != nullptr, "traffic needs the ego vehicle's trajectory");
+    m.traffic = std::make_unique<Traffic>(town, options, *ego);
+  }
   m.BuildLut();
   m.textures = detail::LoadTextures(options.town.texture_dir, town, options.seed);
   m.ctx.town = &town;
@@ -240,8 +280,11 @@ Renderer::~Renderer() {
   if (impl_->device) rtcReleaseDevice(impl_->device);
 }
 
+const Traffic* Renderer::traffic() const { return impl_->traffic.get(); }
+
 void Renderer::RenderPanorama(const geometry::Rigid3d& world_from_cam, const FrameLook& look, cv::Mat* bgr,
                               cv::Mat* depth) const {
+  const auto frame_lock = impl_->BeginFrame(look.time_s, world_from_cam.translation);
   const int w = options_.camera.width, h = options_.camera.height;
   const geometry::EquirectCamera cam(w, h);
   const Eigen::Matrix3f rot = world_from_cam.rotation.toRotationMatrix().cast<float>();
@@ -312,6 +355,7 @@ void Renderer::RenderPanorama(const geometry::Rigid3d& world_from_cam, const Fra
 
 void Renderer::RenderPinhole(const geometry::Rigid3d& world_from_cam, double fx, double fy, double cx, double cy,
                              int w, int h, const FrameLook& look, cv::Mat* bgr, cv::Mat* depth) const {
+  const auto frame_lock = impl_->BeginFrame(look.time_s, world_from_cam.translation);
   const Eigen::Matrix3f rot = world_from_cam.rotation.toRotationMatrix().cast<float>();
   const Vector3f o = world_from_cam.translation.cast<float>();
   const Eigen::Vector2f drift = impl_->CloudDrift(look.time_s);
@@ -339,32 +383,50 @@ void Renderer::RenderPinhole(const geometry::Rigid3d& world_from_cam, double fx,
 }
 
 std::vector<LidarPoint> Renderer::ScanWithPoses(const std::vector<geometry::Rigid3d>& poses,
-                                                std::uint64_t scan_seed) const {
+                                                const std::vector<double>& times, std::uint64_t scan_seed) const {
   const LidarOptions& lo = options_.lidar;
   const int n = lo.azimuth_steps;
-  HDPV_CHECK(static_cast<int>(poses.size()) == n, "one pose per azimuth step expected");
+  HDPV_CHECK(static_cast<int>(poses.size()) == n && static_cast<int>(times.size()) == n,
+             "one pose and one time per azimuth step expected");
+  const Traffic* traffic = impl_->traffic.get();
   const std::vector<double> elev = Hdl32ElevationsDeg();
   const int beams = static_cast<int>(elev.size());
   std::vector<LidarPoint> all(static_cast<size_t>(n) * beams);
   std::vector<std::uint8_t> valid(all.size(), 0);
   tbb::parallel_for(tbb::blocked_range<int>(0, n), [&](const tbb::blocked_range<int>& r) {
+    // The agents at each azimuth's own time and place, collected again only
+    // when those change (once per range for an instantaneous scan): the
+    // result does not depend on how the azimuths are split.
+    AgentSet agents;
+    double agents_t = std::numeric_limits<double>::quiet_NaN();
+    Eigen::Vector3d agents_at = Eigen::Vector3d::Zero();
     for (int j = r.begin(); j < r.end(); ++j) {
       const Eigen::Matrix3d rot = poses[j].rotation.toRotationMatrix();
       const Vector3f o = poses[j].translation.cast<float>();
       const double az = 2 * M_PI * j / n;
+      if (traffic && !(times[j] == agents_t && poses[j].translation == agents_at)) {
+        traffic->Collect(times[j], poses[j].translation, Traffic::kCullRadiusM, &agents);
+        agents_t = times[j];
+        agents_at = poses[j].translation;
+      }
       for (int k = 0; k < beams; k += lo.beam_stride) {
         const double e = elev[k] * M_PI / 180;
         const Eigen::Vector3d d_s(std::cos(e) * std::cos(az), std::cos(e) * std::sin(az), std::sin(e));
         const Vector3f d = (rot * d_s).cast<float>();
-        const Impl::Hit h = impl_->Cast(o, d, static_cast<float>(lo.max_range_m), false);
+        const Impl::Hit h = impl_->Cast(o, d, static_cast<float>(lo.max_range_m), false, traffic ? &agents : nullptr);
         if (!h.hit) continue;
         const std::uint64_t id = static_cast<std::uint64_t>(j) * beams + k;
         const double sigma = lo.range_noise_m + lo.range_noise_per_m * h.t;
         const double range = h.t + sigma * HashGaussian(scan_seed, id, 0);
         if (range < lo.min_range_m || range > lo.max_range_m) continue;
         const Vector3f p = o + h.t * d;
-        const Surface& s = impl_->town->mesh.surfaces[impl_->town->mesh.triangle_surface[h.prim]];
-        const float refl = detail::LidarReflectivity(impl_->ctx, s, p);
+        float refl;
+        if (h.agent >= 0) {
+          refl = ShadeAgent(agents.box(h.agent), p, h.n).reflectivity;
+        } else {
+          const Surface& s = impl_->town->mesh.surfaces[impl_->town->mesh.triangle_surface[h.prim]];
+          refl = detail::LidarReflectivity(impl_->ctx, s, p);
+        }
         const double inten = 255.0 * std::clamp(refl * (0.35 + 0.65 * std::fabs(h.n.dot(d))) +
                                                     0.02 * HashGaussian(scan_seed, id, 1),
                                                 0.0, 1.0);

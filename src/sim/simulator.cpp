@@ -17,6 +17,7 @@
 #include "hdpv/sim/random.h"
 #include "hdpv/sim/renderer.h"
 #include "hdpv/sim/town.h"
+#include "hdpv/sim/traffic.h"
 #include "hdpv/sim/trajectory.h"
 #include "artefacts.h"
 
@@ -138,12 +139,13 @@ void WritePanoramaSequence(const SimOptions& o, const Town& town, const VehicleT
     for (; next_scan < scan_t.size() && scan_t[next_scan] <= t_end; ++next_scan) {
       const double t = scan_t[next_scan];
       const double period = 1.0 / o.lidar.rate_hz;
-      auto pose = [&](double fraction) {
-        const double tf = o.lidar.motion_distortion ? t + (fraction - 0.5) * period : t;
-        return traj.WorldFromVehicle(tf) * imu_from_lidar;
+      // Each azimuth fires at its own time: the vehicle and the traffic move on.
+      auto firing_time = [&](double fraction) {
+        return o.lidar.motion_distortion ? t + (fraction - 0.5) * period : t;
       };
+      auto pose = [&](double fraction) { return traj.WorldFromVehicle(firing_time(fraction)) * imu_from_lidar; };
       const std::vector<LidarPoint> pts =
-          KeepSector(renderer.Scan(pose, Hash(o.seed, 0x5ca9, next_scan)), cam_from_lidar, o.lidar);
+          KeepSector(renderer.Scan(pose, firing_time, Hash(o.seed, 0x5ca9, next_scan)), cam_from_lidar, o.lidar);
       const double gps = o.gps_start_s + t;
       const auto name = static_cast<long long>(std::llround(gps * 1e9));
       WriteBytes(dir / "LidarData" / (std::to_string(name) + ".bin"), pts.data(), pts.size() * sizeof(LidarPoint));
@@ -273,7 +275,9 @@ RunStats RunSimulation(const SimOptions& options_in, const fs::path& out, bool o
     stats.duration_s = traj.duration();
     HDPV_LOG_INFO("hdpv_sim: {} triangles, {} objects, route {:.0f} m, {:.1f} s", town.mesh.triangles.size(),
                   town.objects.size(), traj.length(), traj.duration());
-    const Renderer renderer(town, o);
+    const Renderer renderer(town, o, &traj);
+    if (const Traffic* traffic = renderer.traffic())
+      core::WriteFileAtomically(tmp / "traffic.csv", [&](std::ostream& os) { traffic->WriteCsv(os); });
     if (o.mode == "perspective") {
       WritePerspectiveSet(o, traj, renderer, calib, tmp, show_progress, &stats);
     } else {

@@ -16,6 +16,9 @@
 
 namespace hdpv::sim {
 
+class Traffic;
+class VehicleTrajectory;
+
 // Lighting and camera response of one frame.
 struct FrameLook {
   std::uint64_t frame_seed = 0;  // noise stream of this frame
@@ -40,8 +43,10 @@ std::vector<double> Hdl32ElevationsDeg();
 class Renderer {
  public:
   // town must outlive the renderer. Loads the photo textures (InputError
-  // naming a missing file).
-  Renderer(const Town& town, const SimOptions& options);
+  // naming a missing file). With options.traffic on, the moving agents are
+  // built along the route and keep clear of ego, the vehicle's motion (then
+  // required; it must outlive the renderer).
+  Renderer(const Town& town, const SimOptions& options, const VehicleTrajectory* ego = nullptr);
   ~Renderer();
   Renderer(const Renderer&) = delete;
   Renderer& operator=(const Renderer&) = delete;
@@ -56,18 +61,28 @@ class Renderer {
                      int width, int height, const FrameLook& look, cv::Mat* bgr, cv::Mat* depth) const;
 
   // One revolution. world_from_lidar(fraction) gives the sensor pose at each
-  // fraction [0, 1) of the revolution (constant for an instantaneous scan).
-  // Points are in the sensor frame of their own firing; no-return rays are
-  // left out. Order: azimuth-major, then beam.
-  template <class PoseFn>
-  std::vector<LidarPoint> Scan(const PoseFn& world_from_lidar, std::uint64_t scan_seed) const {
+  // fraction [0, 1) of the revolution (constant for an instantaneous scan),
+  // firing_time(fraction) the time (s) the azimuth fires: where the moving
+  // agents are. Points are in the sensor frame of their own firing; no-return
+  // rays are left out. Order: azimuth-major, then beam.
+  template <class PoseFn, class TimeFn>
+  std::vector<LidarPoint> Scan(const PoseFn& world_from_lidar, const TimeFn& firing_time,
+                               std::uint64_t scan_seed) const {
     const int n = options_.lidar.azimuth_steps;
     std::vector<geometry::Rigid3d> poses(n);
-    for (int j = 0; j < n; ++j) poses[j] = world_from_lidar(static_cast<double>(j) / n);
-    return ScanWithPoses(poses, scan_seed);
+    std::vector<double> times(n);
+    for (int j = 0; j < n; ++j) {
+      const double fraction = static_cast<double>(j) / n;
+      poses[j] = world_from_lidar(fraction);
+      times[j] = firing_time(fraction);
+    }
+    return ScanWithPoses(poses, times, scan_seed);
   }
   std::vector<LidarPoint> ScanWithPoses(const std::vector<geometry::Rigid3d>& world_from_lidar_per_azimuth,
-                                        std::uint64_t scan_seed) const;
+                                        const std::vector<double>& time_per_azimuth, std::uint64_t scan_seed) const;
+
+  // The moving agents (null when options.traffic has none).
+  const Traffic* traffic() const;
 
   struct Impl;
 
