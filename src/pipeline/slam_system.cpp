@@ -174,7 +174,7 @@ void SlamSystem::InsertKeyframe(mapping::Keyframe frame, FrameRecord* record) {
     map_.UpdateDescriptor(id);
     map_.UpdateNormalAndDistance(id);
   }
-  map_.CullRecentLandmarks(&recent_landmarks_, kf, options_.mapping.landmark_culling);
+  stats_.landmarks_culled += map_.CullRecentLandmarks(&recent_landmarks_, kf, options_.mapping.landmark_culling);
   stats_.mapping_ms.update += sw.ElapsedMs();
   sw.Reset();
   const auto from_depth = mapping::CreateLandmarksFromDepth(map_, kf, options_.mapping.points);
@@ -282,6 +282,7 @@ void SlamSystem::ProcessFrame(const io::Frame& frame, double load_ms) {
     }
     times.tracking = sw.ElapsedMs();
     record.inliers = tr.inliers;
+    if (tr.ok) stats_.tracking_rejected += static_cast<size_t>(std::max(0, tr.matches - tr.inliers));
     HDPV_LOG_DEBUG("frame {}: {} matches, {} inliers{}", frame.index, tr.matches, tr.inliers,
                    tr.need_keyframe ? ", keyframe" : "");
     if (tr.recovery_yaw_deg != 0) {

@@ -14,6 +14,7 @@
 #include "hdpv/sim/traffic.h"
 #include "hdpv/sim/trajectory.h"
 #include "artefacts.h"
+#include "ego.h"
 #include "render_internal.h"
 
 namespace hdpv::sim {
@@ -38,6 +39,9 @@ struct Renderer::Impl {
   float cloud_height = 1000.0f;                    // m above the road
   Vector3f sun_color{3.0f, 2.85f, 2.6f};
   Vector3f sky_ambient{0.55f, 0.62f, 0.75f};
+
+  detail::EgoImage ego;                  // empty unless ego.enabled and SetRig was called
+  Eigen::Matrix3f vehicle_from_cam_rot;  // for the sun on the ego body
 
   std::unique_ptr<Traffic> traffic;  // null: no moving agents
   // The agents at the time and place of the frame being rendered: set by
@@ -162,6 +166,32 @@ struct Renderer::Impl {
     return c;
   }
 
+  // The ego vehicle at pixel (x, y): white paint with a clear-coat
+  // reflection of the town, dark rack and sensor; the band below is black.
+  Vector3f ShadeEgo(int x, int y, const Eigen::Matrix3f& world_from_cam_rot, const Vector3f& o, const Vector3f& d,
+                    float pixel_angle, const Eigen::Vector2f& drift) const {
+    const auto part = static_cast<detail::EgoPart>(ego.part.at<std::uint8_t>(y, x));
+    if (part == detail::EgoPart::kBand) return Vector3f::Zero();
+    const cv::Vec4f& e = ego.hit.at<cv::Vec4f>(y, x);
+    const Vector3f n = world_from_cam_rot * Vector3f(e[0], e[1], e[2]);
+    const Vector3f p = o + e[3] * d;
+    const bool paint = part == detail::EgoPart::kBody;
+    const Vector3f albedo = paint ? Vector3f(0.62f, 0.62f, 0.60f)
+                                  : (part == detail::EgoPart::kSensor ? Vector3f(0.05f, 0.05f, 0.05f)
+                                                                      : Vector3f(0.12f, 0.12f, 0.13f));
+    float sun = std::max(0.0f, n.dot(sun_dir));
+    if (sun > 0 && options.camera.shadows && Occluded(p + 0.02f * n, sun_dir)) sun = 0;
+    const float up = 0.5f + 0.5f * n.z();
+    const Vector3f ambient = sky_ambient * (0.35f + 0.65f * up) + Vector3f(0.2f, 0.2f, 0.18f) * (1 - up);
+    Vector3f c = albedo.cwiseProduct(sun_color * sun + ambient);
+    const float spec = paint ? 0.35f : 0.1f;
+    const Vector3f refl = d - 2 * d.dot(n) * n;
+    const float fres = spec * (0.3f + 0.7f * std::pow(1 - std::fabs(d.dot(n)), 3.0f));
+    float unused;
+    const Vector3f seen = Trace(p + 0.02f * n, refl.normalized(), pixel_angle, drift, &unused);
+    return c * (1 - fres) + seen * fres;
+  }
+
   // Linear float image -> 8-bit BGR with blur, gain, gamma and sensor noise.
   void Develop(const cv::Mat& linear, const FrameLook& look, bool wrap, cv::Mat* bgr) const {
     cv::Mat img = linear;
@@ -275,6 +305,13 @@ Renderer::Renderer(const Town& town, const SimOptions& options, const VehicleTra
   HDPV_CHECK(rtcGetDeviceError(m.device) == RTC_ERROR_NONE, "Embree scene build failed");
 }
 
+void Renderer::SetRig(const geometry::Rigid3d& imu_from_cam, const geometry::Rigid3d& imu_from_lidar) {
+  if (!options_.ego.enabled) return;
+  const auto shapes = detail::BuildEgoShapes(options_.ego, options_.route.imu_height_m, imu_from_lidar);
+  impl_->ego = detail::RenderEgoImage(shapes, imu_from_cam, options_.camera.width, options_.camera.height,
+                                      options_.ego.black_band_fraction);
+}
+
 Renderer::~Renderer() {
   if (impl_->scene) rtcReleaseScene(impl_->scene);
   if (impl_->device) rtcReleaseDevice(impl_->device);
@@ -293,13 +330,11 @@ void Renderer::RenderPanorama(const geometry::Rigid3d& world_from_cam, const Fra
   // Reused between calls: fresh 6 MB buffers every frame cost page faults.
   // (Plain references: inside the TBB lambda a thread_local name would mean
   // the worker's own, empty, instance.)
-  thread_local cv::Mat linear_buffer, depth_buffer, ego_buffer;
+  thread_local cv::Mat linear_buffer, depth_buffer;
   cv::Mat& linear = linear_buffer;
   cv::Mat& dep = depth_buffer;
-  cv::Mat& ego = ego_buffer;  // 255: the pixel shows the ego vehicle or the black band (none drawn yet)
   linear.create(h, w, CV_32FC3);
   dep.create(h, w, CV_32F);
-  ego = cv::Mat::zeros(h, w, CV_8U);
   const float pixel_angle = static_cast<float>(2 * M_PI / w);
   // Bearings of the pixel centres (col + 0.5, row + 0.5) factor into a row
   // part (polar angle) and a column part (longitude).
@@ -312,15 +347,25 @@ void Renderer::RenderPanorama(const geometry::Rigid3d& world_from_cam, const Fra
     const Eigen::Vector3d b = cam.Unproject(Eigen::Vector2d(0.5, y + 0.5));
     row_sc[y] = Eigen::Vector2d(Eigen::Vector2d(b.x(), b.y()).norm(), b.z());
   }
+  thread_local cv::Mat ego_buffer;  // 255: the pixel shows the ego vehicle or the black band
+  cv::Mat& ego = ego_buffer;
+  const bool has_ego = !impl_->ego.part.empty();
+  if (has_ego) {
+    cv::compare(impl_->ego.part, 0, ego, cv::CMP_NE);
+  } else {
+    ego = cv::Mat::zeros(h, w, CV_8U);
+  }
   tbb::parallel_for(tbb::blocked_range<int>(0, h), [&](const tbb::blocked_range<int>& rows) {
     for (int y = rows.begin(); y < rows.end(); ++y) {
       cv::Vec3f* lin = linear.ptr<cv::Vec3f>(y);
       float* dp = dep.ptr<float>(y);
+      const std::uint8_t* eg = ego.ptr<std::uint8_t>(y);
       for (int x = 0; x < w; ++x) {
         const Eigen::Vector3d b(row_sc[y].x() * col_cs[x].x(), row_sc[y].x() * col_cs[x].y(), row_sc[y].y());
         const Vector3f d = (rot * b.cast<float>()).normalized();
-        float t;
-        const Vector3f c = impl_->Trace(o, d, pixel_angle, drift, &t);
+        float t = 0;
+        const Vector3f c = eg[x] ? impl_->ShadeEgo(x, y, rot, o, d, pixel_angle, drift)
+                                 : impl_->Trace(o, d, pixel_angle, drift, &t);
         lin[x] = cv::Vec3f(c.x(), c.y(), c.z());
         dp[x] = t;
       }

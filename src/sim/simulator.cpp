@@ -275,9 +275,10 @@ RunStats RunSimulation(const SimOptions& options_in, const fs::path& out, bool o
     stats.duration_s = traj.duration();
     HDPV_LOG_INFO("hdpv_sim: {} triangles, {} objects, route {:.0f} m, {:.1f} s", town.mesh.triangles.size(),
                   town.objects.size(), traj.length(), traj.duration());
-    const Renderer renderer(town, o, &traj);
+    Renderer renderer(town, o, &traj);
     if (const Traffic* traffic = renderer.traffic())
       core::WriteFileAtomically(tmp / "traffic.csv", [&](std::ostream& os) { traffic->WriteCsv(os); });
+    renderer.SetRig(calib.imu_from_cam(), calib.imu_from_lidar());
     if (o.mode == "perspective") {
       WritePerspectiveSet(o, traj, renderer, calib, tmp, show_progress, &stats);
     } else {

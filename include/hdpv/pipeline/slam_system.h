@@ -54,6 +54,10 @@ struct SlamStats {
   int loops_detected = 0, loops_closed = 0;
   double loop_s = 0;
   double sum_or_fraction = 0;  // sum over frames of the fraction of features with a range
+  // What did not move with the static map: matches the pose optimiser
+  // refused (moving cars and pedestrians among them, and wrong matches), and
+  // new landmarks culled for not being found again where the pose puts them.
+  size_t tracking_rejected = 0, landmarks_culled = 0;
 };
 
 class SlamSystem {

@@ -51,8 +51,13 @@ class Renderer {
   Renderer(const Renderer&) = delete;
   Renderer& operator=(const Renderer&) = delete;
 
+  // With ego.enabled, the vehicle carrying the rig is drawn into every
+  // panorama (body, rack, LiDAR head at its calibrated place, black band);
+  // call once before RenderPanorama. Transforms from the calibration.
+  void SetRig(const geometry::Rigid3d& imu_from_cam, const geometry::Rigid3d& imu_from_lidar);
+
   // bgr: CV_8UC3 (width x height from options.camera), depth: CV_32F metres
-  // along the ray through each pixel centre (0 = sky). Either may be null.
+  // along the ray through each pixel centre (0 = sky and ego vehicle). Either may be null.
   void RenderPanorama(const geometry::Rigid3d& world_from_cam, const FrameLook& look, cv::Mat* bgr,
                       cv::Mat* depth) const;
 
