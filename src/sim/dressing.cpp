@@ -8,6 +8,8 @@
 #include "hdpv/sim/random.h"
 #include "hdpv/sim/town.h"
 
+#include "render_internal.h"
+
 namespace hdpv::sim {
 namespace {
 
@@ -85,18 +87,6 @@ std::string ShopName(Rng& rng) {
   name += kShops[rng.Int(0, 19)];
   if (rng.Bernoulli(0.3)) name += " " + std::to_string(rng.Int(1, 999));
   return name;
-}
-
-Vector3f HsvToRgb(float h, float s, float v) {
-  const float c = v * s, hp = h * 6, x = c * (1 - std::fabs(std::fmod(hp, 2.0f) - 1));
-  Vector3f rgb;
-  if (hp < 1) rgb = {c, x, 0};
-  else if (hp < 2) rgb = {x, c, 0};
-  else if (hp < 3) rgb = {0, c, x};
-  else if (hp < 4) rgb = {0, x, c};
-  else if (hp < 5) rgb = {x, 0, c};
-  else rgb = {c, 0, x};
-  return rgb + Vector3f::Constant(v - c);
 }
 
 class Dresser {
@@ -245,7 +235,7 @@ class Dresser {
 
   void Tree(const Frame2& f, int side, double off) {
     ObjectStyle st;
-    st.color = HsvToRgb(float(rng_.Uniform(0.2, 0.33)), float(rng_.Uniform(0.45, 0.8)), float(rng_.Uniform(0.3, 0.6)));
+    st.color = detail::HsvToRgb(float(rng_.Uniform(0.2, 0.33)), float(rng_.Uniform(0.45, 0.8)), float(rng_.Uniform(0.3, 0.6)));
     st.color2 = Vector3f(0.32f, 0.24f, 0.17f) * float(rng_.Uniform(0.7, 1.2));
     const std::uint32_t id = NewObject(st);
     const Vector2d p = f.p + side * off * f.n;
@@ -399,11 +389,11 @@ class Dresser {
     st.wall_kind = res ? (rng_.Bernoulli(0.5) ? 3 : rng_.Int(0, 1)) : rng_.Int(0, 4);
     const float hue = float(rng_.Uniform());
     switch (st.wall_kind) {
-      case 0: st.color = HsvToRgb(float(rng_.Uniform(0.0, 0.08)), float(rng_.Uniform(0.1, 0.5)), float(rng_.Uniform(0.55, 1.0))); break;
-      case 4: st.color = HsvToRgb(float(rng_.Uniform(0.5, 0.65)), float(rng_.Uniform(0.1, 0.4)), float(rng_.Uniform(0.3, 0.6))); break;
-      default: st.color = HsvToRgb(hue, float(rng_.Uniform(0.05, 0.35)), float(rng_.Uniform(0.5, 0.92))); break;
+      case 0: st.color = detail::HsvToRgb(float(rng_.Uniform(0.0, 0.08)), float(rng_.Uniform(0.1, 0.5)), float(rng_.Uniform(0.55, 1.0))); break;
+      case 4: st.color = detail::HsvToRgb(float(rng_.Uniform(0.5, 0.65)), float(rng_.Uniform(0.1, 0.4)), float(rng_.Uniform(0.3, 0.6))); break;
+      default: st.color = detail::HsvToRgb(hue, float(rng_.Uniform(0.05, 0.35)), float(rng_.Uniform(0.5, 0.92))); break;
     }
-    st.color2 = HsvToRgb(float(rng_.Uniform()), float(rng_.Uniform(0, 0.3)), float(rng_.Uniform(0.15, 0.95)));
+    st.color2 = detail::HsvToRgb(float(rng_.Uniform()), float(rng_.Uniform(0, 0.3)), float(rng_.Uniform(0.15, 0.95)));
     st.texture_scale = float(rng_.Uniform(1.6, 3.2));
     st.window_spacing = float(rng_.Uniform(2.2, 4.0));
     st.window_width = std::min(st.window_spacing - 0.5f, float(rng_.Uniform(0.8, 2.0)));

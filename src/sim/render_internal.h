@@ -3,6 +3,7 @@
 #include <embree3/rtcore.h>
 
 #include <Eigen/Core>
+#include <cmath>
 #include <opencv2/core.hpp>
 #include <string>
 #include <vector>
@@ -40,6 +41,19 @@ struct TextureSet {
   std::vector<Texture> signs;   // Town::sign_texts rendered
 };
 TextureSet LoadTextures(const std::string& dir, const Town& town, std::uint64_t seed);
+
+// HSV (each in [0, 1]) to linear RGB.
+inline Eigen::Vector3f HsvToRgb(float h, float s, float v) {
+  const float c = v * s, hp = h * 6, x = c * (1 - std::fabs(std::fmod(hp, 2.0f) - 1));
+  Eigen::Vector3f rgb;
+  if (hp < 1) rgb = {c, x, 0};
+  else if (hp < 2) rgb = {x, c, 0};
+  else if (hp < 3) rgb = {0, c, x};
+  else if (hp < 4) rgb = {0, x, c};
+  else if (hp < 5) rgb = {x, 0, c};
+  else rgb = {c, 0, x};
+  return rgb + Eigen::Vector3f::Constant(v - c);
+}
 
 // Result of shading one hit.
 struct ShadeResult {

@@ -9,6 +9,7 @@
 #include "hdpv/core/error.h"
 #include "hdpv/core/logging.h"
 #include "hdpv/sim/random.h"
+#include "render_internal.h"
 
 namespace hdpv::sim {
 
@@ -117,18 +118,6 @@ AgentLine SidewalkLine(const Town& town, const TownOptions& to, double side) {
   return AgentLine(std::move(p), std::move(z), kLineStep);
 }
 
-Vector3f Hsv(float h, float s, float v) {
-  const float c = v * s, hp = h * 6, x = c * (1 - std::fabs(std::fmod(hp, 2.0f) - 1));
-  Vector3f rgb;
-  if (hp < 1) rgb = {c, x, 0};
-  else if (hp < 2) rgb = {x, c, 0};
-  else if (hp < 3) rgb = {0, c, x};
-  else if (hp < 4) rgb = {0, x, c};
-  else if (hp < 5) rgb = {x, 0, c};
-  else rgb = {c, 0, x};
-  return rgb + Vector3f::Constant(v - c);
-}
-
 void StyleCar(Rng& r, Agent* a) {
   // The parked cars' palette (dressing.cpp), each a little lighter or darker.
   static const Vector3f palette[] = {{0.8f, 0.8f, 0.82f}, {0.08f, 0.08f, 0.09f}, {0.5f, 0.52f, 0.55f},
@@ -152,7 +141,7 @@ void StylePedestrian(Rng& r, Agent* a) {
   a->length = 0.3f;
   a->width = 0.5f;
   a->height = static_cast<float>(r.Uniform(1.6, 1.85));
-  a->color = Hsv(static_cast<float>(r.Uniform()), static_cast<float>(r.Uniform(0.2, 0.8)),
+  a->color = detail::HsvToRgb(static_cast<float>(r.Uniform()), static_cast<float>(r.Uniform(0.2, 0.8)),
                  static_cast<float>(r.Uniform(0.15, 0.75)));
   a->color2 = trousers[r.Int(0, 4)];
   a->color3 = skin[r.Int(0, 3)];
@@ -304,12 +293,7 @@ bool AgentSet::Intersect(const Vector3f& o, const Vector3f& d, float tmax, Hit* 
   int best_box = -1;
   Vector3f best_n = Vector3f::Zero();
   for (const Bound& b : bounds_) {
-    const Vector3f oc = b.centre - o;
-    const float tc = oc.dot(d);
-    const float miss2 = oc.squaredNorm() - tc * tc;
-    if (miss2 > b.radius2) continue;
-    const float half = std::sqrt(b.radius2 - miss2);
-    if (tc + half <= 0 || tc - half >= best) continue;
+    if (!RayMeetsBound(b, o, d, best)) continue;
     for (int k = b.first; k < b.first + b.count; ++k) {
       float t;
       Vector3f n;
@@ -323,15 +307,19 @@ bool AgentSet::Intersect(const Vector3f& o, const Vector3f& d, float tmax, Hit* 
   return true;
 }
 
+bool AgentSet::RayMeetsBound(const Bound& b, const Vector3f& o, const Vector3f& d, float tmax) {
+  const Vector3f oc = b.centre - o;
+  const float tc = oc.dot(d);
+  const float miss2 = oc.squaredNorm() - tc * tc;
+  if (miss2 > b.radius2) return false;
+  const float half = std::sqrt(b.radius2 - miss2);
+  return tc + half > 0 && tc - half < tmax;
+}
+
 bool AgentSet::Occluded(const Vector3f& o, const Vector3f& d, float tmax) const {
   if (bounds_.empty() || (d.z() >= 0 && o.z() >= top_)) return false;
   for (const Bound& b : bounds_) {
-    const Vector3f oc = b.centre - o;
-    const float tc = oc.dot(d);
-    const float miss2 = oc.squaredNorm() - tc * tc;
-    if (miss2 > b.radius2) continue;
-    const float half = std::sqrt(b.radius2 - miss2);
-    if (tc + half <= 0 || tc - half >= tmax) continue;
+    if (!RayMeetsBound(b, o, d, tmax)) continue;
     for (int k = b.first; k < b.first + b.count; ++k) {
       float t;
       Vector3f n;

@@ -124,6 +124,8 @@ class AgentSet {
     float radius2;
     int first, count;
   };
+  // Whether the ray o + t d can meet the bound's sphere for 0 < t < tmax.
+  static bool RayMeetsBound(const Bound& b, const Eigen::Vector3f& o, const Eigen::Vector3f& d, float tmax);
   std::vector<Bound> bounds_;
   std::vector<AgentBox> boxes_;
   float top_ = -1e30f;  // highest box top: rays leaving upwards from above it hit nothing
