@@ -168,4 +168,20 @@ SparseDepth SparseFromImage(const cv::Mat& range, const geometry::EquirectCamera
   return out;
 }
 
+size_t DropMaskedSamples(const cv::Mat& usable, SparseDepth* sparse) {
+  HDPV_CHECK(usable.type() == CV_8U && usable.size() == sparse->range.size(),
+             "DropMaskedSamples: CV_8U mask of the image's size expected");
+  size_t kept = 0;
+  for (const DepthSample& s : sparse->samples) {
+    if (usable.at<std::uint8_t>(s.row, s.col)) {
+      sparse->samples[kept++] = s;
+    } else {
+      sparse->range.at<float>(s.row, s.col) = 0;
+    }
+  }
+  const size_t dropped = sparse->samples.size() - kept;
+  sparse->samples.resize(kept);
+  return dropped;
+}
+
 }  // namespace hdpv::depth

@@ -217,7 +217,8 @@ RunSummary RunSlam(const RunRequest& request) {
        << ",\n  \"landmarks_triangulated\": " << st.landmarks_triangulated
        << ",\n  \"features_with_depth_fraction\": " << Num(st.sum_or_fraction / n)
        << ",\n  \"rejected\": {\"tracking_outliers\": " << st.tracking_rejected
-       << ", \"landmarks_culled\": " << st.landmarks_culled << "}"
+       << ", \"landmarks_culled\": " << st.landmarks_culled << ", \"lidar_returns_on_mask\": " << st.lidar_on_mask
+       << "}"
        << ",\n  \"ego_mask\": {\"source\": \""
        << (ego ? "estimated" : (options.features.mask_path.empty() ? "none" : "mask_path")) << "\", \"fraction\": "
        << Num(ego ? ego->mask.fraction : 0.0) << ", \"frames_compared\": " << (ego ? ego->mask.frames_used : 0)

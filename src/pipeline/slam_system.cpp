@@ -71,7 +71,10 @@ mapping::Keyframe SlamSystem::MakeFrame(const io::Frame& frame, const Vec6& velo
     }
     scans.push_back(in);
   }
-  const depth::SparseDepth sparse = depth::ProjectScans(scans, camera, options_.depth.projection);
+  depth::SparseDepth sparse = depth::ProjectScans(scans, camera, options_.depth.projection);
+  if (options_.depth.drop_on_mask && extractor_.HasMaskImage()) {
+    stats_.lidar_on_mask += depth::DropMaskedSamples(extractor_.Mask(camera.width(), camera.height()), &sparse);
+  }
   depth::DenseDepth dense = densifier_->Densify(frame.image, sparse);
   if (options_.depth.ground_truth_depth) {
     if (frame.depth_gt.empty())

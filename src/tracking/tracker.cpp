@@ -23,6 +23,8 @@ void TrackerOptions::Check() const {
   CheckOption(keyframe_tracked_ratio > 0 && keyframe_tracked_ratio <= 1, "keyframe_tracked_ratio",
               "must be in (0, 1]");
   CheckOption(keyframe_min_inliers >= 0, "keyframe_min_inliers", "must be >= 0");
+  CheckOption(min_frames_between_keyframes >= 1 && min_frames_between_keyframes <= max_frames_between_keyframes,
+              "min_frames_between_keyframes", "must be in [1, max_frames_between_keyframes]");
   core::CheckSection("pose", pose);
 }
 
@@ -141,7 +143,8 @@ TrackResult Tracker::Track(mapping::Map* map, KeyframeId reference, int frames_s
     if (const mapping::Landmark* lm = map->FindLandmark(id); lm && lm->NumObservations() >= min_obs) ++ref_landmarks;
   }
   result.need_keyframe = frames_since_keyframe >= options_.max_frames_between_keyframes ||
-                         inliers < options_.keyframe_tracked_ratio * ref_landmarks ||
+                         (frames_since_keyframe + 1 >= options_.min_frames_between_keyframes &&
+                          inliers < options_.keyframe_tracked_ratio * ref_landmarks) ||
                          inliers < options_.keyframe_min_inliers;
   return result;
 }

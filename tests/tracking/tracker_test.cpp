@@ -114,6 +114,36 @@ TEST(Tracker, NoisyFeaturesGiveAccuratePose) {
   EXPECT_LT(geometry::RotationDistanceDeg(frame.cam_from_world, truth), 0.05);
 }
 
+// The tracked-ratio test waits min_frames_between_keyframes after a
+// keyframe; too few inliers ask for one at once.
+TEST(Tracker, KeyframeDecisionWaitsTheMinimumGapForTheRatioTest) {
+  const geometry::EquirectCamera cam(1024, 512);
+  const geometry::Rigid3d truth(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0.3, 0, 0));
+  auto decide = [&](size_t keep, int frames_since) {
+    std::mt19937 rng(21);
+    Scene s = MakeScene(rng, cam);
+    mapping::Keyframe frame = MakeFrame(s, cam, truth, 0.0, rng);
+    // Only the first `keep` features: fewer than 0.6 of the reference's 400.
+    frame.keypoints.resize(keep);
+    frame.uv.resize(keep);
+    frame.bearings.resize(keep);
+    frame.ranges.resize(keep);
+    frame.landmarks.resize(keep);
+    frame.descriptors = frame.descriptors.rowRange(0, static_cast<int>(keep)).clone();
+    frame.cam_from_world = truth;
+    const TrackResult r = Tracker(TrackerOptions{}).Track(&s.map, s.reference, frames_since, &frame);
+    EXPECT_TRUE(r.ok);
+    return r.need_keyframe;
+  };
+  EXPECT_FALSE(decide(200, 0));  // right after a keyframe: the ratio test waits
+  EXPECT_TRUE(decide(200, 1));   // the gap has passed
+  EXPECT_FALSE(decide(390, 1));  // enough tracked
+  EXPECT_TRUE(decide(80, 0));    // below keyframe_min_inliers: at once
+  TrackerOptions o;
+  o.min_frames_between_keyframes = 0;
+  EXPECT_THROW(o.Check(), core::OptionError);
+}
+
 TEST(Tracker, LostWhenNothingMatches) {
   std::mt19937 rng(13);
   const geometry::EquirectCamera cam(1024, 512);

@@ -82,4 +82,11 @@ SparseDepth ProjectScans(const std::vector<ScanInput>& scans,
 // sample uv is the pixel centre. For tests and for tools that read D^s from disk.
 SparseDepth SparseFromImage(const cv::Mat& range, const geometry::EquirectCamera& camera);
 
+// Removes the samples on pixels where `usable` (CV_8U, the image's size) is
+// 0: returns that project onto the ego vehicle are not what the image shows
+// there (the scanner sees past the body's edge where the camera does not),
+// and densifying them would give the road beside the body the depth of the
+// road under it. Returns how many were removed.
+size_t DropMaskedSamples(const cv::Mat& usable, SparseDepth* sparse);
+
 }  // namespace hdpv::depth

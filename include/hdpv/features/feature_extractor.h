@@ -126,6 +126,7 @@ class FeatureExtractor {
   // Replaces the mask PNG's pixels (non-zero = usable; resized to each frame
   // with nearest neighbour): the ego-vehicle mask found from the sequence.
   void SetMaskImage(const cv::Mat& usable);
+  bool HasMaskImage() const { return !mask_png_.empty(); }
 
   const Options& options() const { return options_; }
 

@@ -30,6 +30,9 @@ struct DepthStageOptions {
   // dataset's depth_gt (depth::OverwriteWithGroundTruth). Separates the error
   // that depth causes from what tracking and mapping cause.
   bool ground_truth_depth = false;
+  // LiDAR returns that project onto pixels without features (the ego
+  // vehicle, features.mask_path) are dropped before densification.
+  bool drop_on_mask = true;
 
   template <class V>
   void VisitFields(V& v) {
@@ -37,6 +40,8 @@ struct DepthStageOptions {
     v.Section("densifier", densifier);
     v.Field("motion_compensation", motion_compensation,
             "move scan points to the image time with the motion estimate");
+    v.Field("drop_on_mask", drop_on_mask,
+            "drop LiDAR returns that project onto masked pixels (the ego vehicle) before densifying");
     v.Field("ground_truth_depth", ground_truth_depth,
             "diagnostic: depth inside OR_t from the dataset's depth_gt (simulated sequences only)");
   }

@@ -58,6 +58,7 @@ struct SlamStats {
   // refused (moving cars and pedestrians among them, and wrong matches), and
   // new landmarks culled for not being found again where the pose puts them.
   size_t tracking_rejected = 0, landmarks_culled = 0;
+  size_t lidar_on_mask = 0;  // LiDAR returns dropped on masked pixels (depth.drop_on_mask)
 };
 
 class SlamSystem {

@@ -38,6 +38,12 @@ struct TrackerOptions {
   double competing_guess_min_m = 0.3;  // 0: extra guesses only on failure
   // Keyframe decision (ORB-SLAM-like).
   int max_frames_between_keyframes = 8;   // a keyframe at least this often
+  // The tracked-ratio test waits this many frames after a keyframe (the
+  // min_inliers test does not): ORB-SLAM gets the same from its mapping
+  // thread being busy. Without it, where few features have depth (LiDAR on
+  // one side, the ego vehicle over the near road) every frame became a
+  // keyframe (docs/real_traits.md).
+  int min_frames_between_keyframes = 2;
   double keyframe_tracked_ratio = 0.6;    // inliers < ratio * reference keyframe's established landmarks
   int keyframe_min_inliers = 100;         // fewer inliers: keyframe
   optim::PoseOptimizer::Options pose;
@@ -56,6 +62,8 @@ struct TrackerOptions {
     v.Field("competing_guess_min_m", competing_guess_min_m,
             "an extra guess this far (m) from the own guess is tracked too, the one with more inliers kept (0: off)");
     v.Field("max_frames_between_keyframes", max_frames_between_keyframes, "insert a keyframe at least this often");
+    v.Field("min_frames_between_keyframes", min_frames_between_keyframes,
+            "frames after a keyframe before the tracked-ratio test may ask for another (keyframe_min_inliers always may)");
     v.Field("keyframe_tracked_ratio", keyframe_tracked_ratio,
             "keyframe when inliers < ratio * landmarks of the reference keyframe");
     v.Field("keyframe_min_inliers", keyframe_min_inliers, "keyframe when inliers fall below this");
