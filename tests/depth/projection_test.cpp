@@ -170,3 +170,25 @@ TEST(ProjectionOptions, CheckRejectsBadValues) {
 
 }  // namespace
 }  // namespace hdpv::depth
+
+namespace hdpv::depth {
+namespace {
+
+TEST(DropMaskedSamples, RemovesExactlyTheSamplesOnMaskedPixels) {
+  const geometry::EquirectCamera cam(64, 32);
+  cv::Mat range = cv::Mat::zeros(32, 64, CV_32F);
+  range.at<float>(5, 5) = 3.0f;
+  range.at<float>(25, 10) = 4.0f;
+  range.at<float>(26, 40) = 5.0f;
+  SparseDepth s = SparseFromImage(range, cam);
+  cv::Mat usable(32, 64, CV_8U, cv::Scalar(255));
+  usable.rowRange(24, 32).setTo(0);  // the "vehicle"
+  EXPECT_EQ(DropMaskedSamples(usable, &s), 2u);
+  ASSERT_EQ(s.samples.size(), 1u);
+  EXPECT_EQ(s.samples[0].row, 5);
+  EXPECT_EQ(cv::countNonZero(s.range), 1);
+  EXPECT_FLOAT_EQ(s.range.at<float>(5, 5), 3.0f);
+}
+
+}  // namespace
+}  // namespace hdpv::depth
