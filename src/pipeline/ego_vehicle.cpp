@@ -41,9 +41,13 @@ EgoVehicle FindEgoVehicle(const io::YutoDataset& dataset, const features::EgoMas
   return out;
 }
 
-std::string PngBase64(const cv::Mat& image) {
+std::string JpegBase64(const cv::Mat& image, int max_width) {
+  cv::Mat scaled = image;
+  if (image.cols > max_width) {
+    cv::resize(image, scaled, cv::Size(max_width, image.rows * max_width / image.cols), 0, 0, cv::INTER_AREA);
+  }
   std::vector<uchar> png;
-  HDPV_CHECK(cv::imencode(".png", image, png), "PNG encoding failed");
+  HDPV_CHECK(cv::imencode(".jpg", scaled, png, {cv::IMWRITE_JPEG_QUALITY, 85}), "JPEG encoding failed");
   static const char* kAlphabet = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
   std::string out;
   out.reserve((png.size() + 2) / 3 * 4);

@@ -104,10 +104,10 @@ std::string RenderReportHtml(const ReportInput& in) {
   s.precision(4);
   for (const auto& [k, v] : in.stage_ms) s << "<tr><th>" << Escape(k) << "</th><td>" << v << "</td></tr>";
   s << "</table>";
-  if (!in.ego_mask_png_base64.empty()) {
+  if (!in.ego_mask_jpeg_base64.empty()) {
     s << "<h2>Ego-vehicle mask</h2><p>" << Escape(in.ego_mask_caption)
-      << "</p><img style=\"max-width:100%\" alt=\"ego-vehicle mask\" src=\"data:image/png;base64,"
-      << in.ego_mask_png_base64 << "\">";
+      << "</p><img style=\"max-width:100%\" alt=\"ego-vehicle mask\" src=\"data:image/jpeg;base64,"
+      << in.ego_mask_jpeg_base64 << "\">";
   }
   s << "<h2>Effective configuration</h2><pre>" << Escape(in.config_yaml) << "</pre></body></html>\n";
   return s.str();

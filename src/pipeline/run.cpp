@@ -290,7 +290,7 @@ RunSummary RunSlam(const RunRequest& request) {
     rin.stage_ms = stage_ms;
     rin.config_yaml = config_yaml;
     if (ego) {
-      rin.ego_mask_png_base64 = PngBase64(ego->overlay);
+      rin.ego_mask_jpeg_base64 = JpegBase64(ego->overlay);
       std::ostringstream cap;
       cap << std::fixed << std::setprecision(1) << "Found from " << ego->mask.frames_used
           << " frames spread over the sequence: " << 100 * ego->mask.fraction

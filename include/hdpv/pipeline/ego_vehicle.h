@@ -19,7 +19,8 @@ struct EgoVehicle {
 // ones are passed over); InputError when fewer than 4 could be read.
 EgoVehicle FindEgoVehicle(const io::YutoDataset& dataset, const features::EgoMaskOptions& options);
 
-// PNG bytes of an image, base64-encoded (for a data: URL in the report).
-std::string PngBase64(const cv::Mat& image);
+// JPEG bytes (quality 85) of an image scaled to at most max_width,
+// base64-encoded, for a data: URL in the report.
+std::string JpegBase64(const cv::Mat& image, int max_width = 1024);
 
 }  // namespace hdpv::pipeline

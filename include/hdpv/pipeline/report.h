@@ -19,7 +19,7 @@ struct ReportInput {
   std::vector<std::pair<std::string, std::string>> metrics;  // name, value
   std::vector<std::pair<std::string, double>> stage_ms;      // stage, mean ms per frame
   std::string config_yaml;
-  std::string ego_mask_png_base64;  // the ego-vehicle mask over a frame; empty: none
+  std::string ego_mask_jpeg_base64;  // the ego-vehicle mask over a frame (JPEG); empty: none
   std::string ego_mask_caption;
 };
 
