@@ -69,8 +69,8 @@ EgoMask EgoMaskEstimator::Estimate() const {
   }
   // Keep what is connected to the bottom row.
   cv::Mat labels;
-  cv::connectedComponents(candidate, labels, 8, CV_32S);
-  std::vector<std::uint8_t> keep(static_cast<size_t>(h) * w + 1, 0);
+  const int n_labels = cv::connectedComponents(candidate, labels, 8, CV_32S);
+  std::vector<std::uint8_t> keep(static_cast<size_t>(n_labels), 0);
   const int* bottom = labels.ptr<int>(h - 1);
   for (int x = 0; x < w; ++x) {
     if (bottom[x] > 0) keep[bottom[x]] = 1;

@@ -9,8 +9,15 @@
 
 namespace hdpv::pipeline {
 
-EgoVehicle FindEgoVehicle(const io::YutoDataset& dataset, const features::EgoMaskOptions& options) {
+EgoVehicle FindEgoVehicle(const io::DatasetOptions& selection, const features::EgoMaskOptions& options) {
   core::Stopwatch sw;
+  // The whole recording, not just the frames a run selects: a short
+  // selection moves too little for the scene to average out.
+  io::DatasetOptions whole = selection;
+  whole.first_frame = 0;
+  whole.last_frame = -1;
+  whole.frame_step = 1;
+  const io::YutoDataset dataset = io::YutoDataset::Open(whole);
   features::EgoMaskEstimator estimator(options);
   const size_t n = dataset.size();
   const size_t want = std::min<size_t>(n, static_cast<size_t>(options.frames));

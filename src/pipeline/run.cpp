@@ -63,6 +63,22 @@ void WritePng(const std::filesystem::path& path, const cv::Mat& image) {
   });
 }
 
+// The ego vehicle's pixels, found before tracking unless the user gave a
+// mask (features.mask_path) or turned the search off: set as the features'
+// mask and written as ego_mask.png.
+std::optional<EgoVehicle> MaskEgoVehicle(const SlamOptions& options, const RunOutput& out, SlamSystem* slam) {
+  if (!options.features.ego_mask.enabled || !options.features.mask_path.empty()) return std::nullopt;
+  EgoVehicle ego = FindEgoVehicle(options.dataset, options.features.ego_mask);
+  cv::Mat usable;
+  cv::bitwise_not(ego.mask.vehicle, usable);
+  slam->SetFeatureMask(usable);
+  WritePng(out.File("ego_mask.png"), usable);
+  HDPV_LOG_INFO("ego vehicle: {:.1f} % of the panorama masked ({} frames compared, {} static pixels, {:.1f} s); "
+                "written to ego_mask.png (255 = usable, usable as features.mask_path)",
+                100 * ego.mask.fraction, ego.mask.frames_used, ego.mask.static_pixels, ego.seconds);
+  return ego;
+}
+
 io::Trajectory ToTrajectory(const std::vector<std::pair<double, geometry::Rigid3d>>& poses) {
   io::Trajectory t;
   for (const auto& [ts, p] : poses) t.push_back({ts, p});
@@ -110,23 +126,7 @@ RunSummary RunSlam(const RunRequest& request) {
                 dataset.calibration().ccp_path.string());
 
   SlamSystem slam(options, dataset.cam_from_lidar());
-  std::optional<EgoVehicle> ego;
-  if (options.features.ego_mask.enabled && options.features.mask_path.empty()) {
-    // From the whole recording, not just the frames selected for this run:
-    // a short selection moves too little for the scene to average out.
-    io::DatasetOptions whole = options.dataset;
-    whole.first_frame = 0;
-    whole.last_frame = -1;
-    whole.frame_step = 1;
-    ego = FindEgoVehicle(io::YutoDataset::Open(whole), options.features.ego_mask);
-    cv::Mat usable;
-    cv::bitwise_not(ego->mask.vehicle, usable);
-    slam.SetFeatureMask(usable);
-    WritePng(out.File("ego_mask.png"), usable);
-    HDPV_LOG_INFO("ego vehicle: {:.1f} % of the panorama masked ({} frames compared, {} static pixels, {:.1f} s); "
-                  "written to ego_mask.png (255 = usable, usable as features.mask_path)",
-                  100 * ego->mask.fraction, ego->mask.frames_used, ego->mask.static_pixels, ego->seconds);
-  }
+  const std::optional<EgoVehicle> ego = MaskEgoVehicle(options, out, &slam);
   core::Progress progress("hdpv_slam", dataset.size(), options.output.progress);
   const std::vector<double> stamps = dataset.Timestamps();
   for (size_t i = 0; i < dataset.size(); ++i) {

@@ -15,9 +15,10 @@ struct EgoVehicle {
   double seconds = 0;
 };
 
-// Reads options.frames panoramas evenly spread over the dataset (unreadable
-// ones are passed over); InputError when fewer than 4 could be read.
-EgoVehicle FindEgoVehicle(const io::YutoDataset& dataset, const features::EgoMaskOptions& options);
+// Reads options.frames panoramas evenly spread over the whole recording of
+// `dataset` (its frame selection is ignored; unreadable panoramas are passed
+// over); InputError when fewer than 4 could be read.
+EgoVehicle FindEgoVehicle(const io::DatasetOptions& dataset, const features::EgoMaskOptions& options);
 
 // JPEG bytes (quality 85) of an image scaled to at most max_width,
 // base64-encoded, for a data: URL in the report.
