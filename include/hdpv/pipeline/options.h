@@ -80,7 +80,11 @@ struct MappingStageOptions {
   mapping::KeyframeCullingOptions keyframe_culling;
   UpPriorOptions up_prior;
   bool cull_keyframes = false;      // ORB-SLAM-style redundant keyframe culling
-  int min_initial_landmarks = 100;  // a map (segment) starts only with this many depth points
+  // A map (segment) starts only with this many depth points. 50 fix the
+  // first keyframe's scale; with the ego vehicle over the near road and the
+  // LiDAR on one side a first frame can have ~100 (the CI sequence's frame 0:
+  // 99, so 100 left it without a pose).
+  int min_initial_landmarks = 50;
 
   template <class V>
   void VisitFields(V& v) {
