@@ -19,6 +19,7 @@
 #include <string>
 
 #include "../../src/sim/artefacts.h"
+#include "sim_test_util.h"
 #include "hdpv/geometry/equirect_camera.h"
 #include "hdpv/sim/options.h"
 #include "hdpv/sim/random.h"
@@ -30,6 +31,7 @@ namespace hdpv::sim {
 namespace {
 
 namespace fs = std::filesystem;
+using sim_test::ReadAll;
 constexpr double kDeg = M_PI / 180;
 
 // The documented layout, written out independently of artefacts.cpp: side
@@ -527,11 +529,6 @@ TEST(SimArtefacts, SameBytesWhateverTheThreadCountAndOffChangesNothing) {
   cv::Mat e;
   plain.RenderPanorama(pose, bare, &e, nullptr);
   EXPECT_TRUE(SameBytes(c, e));
-}
-
-std::string ReadAll(const fs::path& p) {
-  std::ifstream f(p, std::ios::binary);
-  return std::string(std::istreambuf_iterator<char>(f), {});
 }
 
 TEST(SimArtefacts, GroundTruthAndLidarDoNotDependOnArtefacts) {

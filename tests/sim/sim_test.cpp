@@ -9,6 +9,7 @@
 #include <iterator>
 #include <unistd.h>
 
+#include "sim_test_util.h"
 #include "hdpv/core/error.h"
 #include "hdpv/geometry/equirect_camera.h"
 #include "hdpv/io/trajectory.h"
@@ -19,6 +20,8 @@
 #include "hdpv/sim/trajectory.h"
 
 namespace fs = std::filesystem;
+using hdpv::sim_test::ListFiles;
+using hdpv::sim_test::ReadAll;
 using namespace hdpv;
 
 namespace {
@@ -39,19 +42,6 @@ sim::SimOptions Tiny(double length = 12, std::uint64_t seed = 3) {
   o.lidar.azimuth_steps = 600;
   o.Check();
   return o;
-}
-
-std::string ReadAll(const fs::path& p) {
-  std::ifstream f(p, std::ios::binary);
-  return std::string(std::istreambuf_iterator<char>(f), {});
-}
-
-std::vector<fs::path> ListFiles(const fs::path& root) {
-  std::vector<fs::path> files;
-  for (const auto& e : fs::recursive_directory_iterator(root))
-    if (e.is_regular_file()) files.push_back(fs::relative(e.path(), root));
-  std::sort(files.begin(), files.end());
-  return files;
 }
 
 // One sequence shared by the read-back tests.

@@ -15,6 +15,7 @@
 #include <opencv2/core.hpp>
 #include <string>
 
+#include "sim_test_util.h"
 #include "hdpv/geometry/equirect_camera.h"
 #include "hdpv/io/yuto_calibration.h"
 #include "hdpv/sim/options.h"
@@ -28,6 +29,8 @@ namespace hdpv::sim {
 namespace {
 
 namespace fs = std::filesystem;
+using sim_test::ListFiles;
+using sim_test::ReadAll;
 using Eigen::Vector2d;
 using Eigen::Vector3d;
 using Eigen::Vector3f;
@@ -61,19 +64,6 @@ fs::path TempDir(const std::string& name) {
   fs::remove_all(p);
   fs::create_directories(p.parent_path());
   return p;
-}
-
-std::string ReadAll(const fs::path& p) {
-  std::ifstream f(p, std::ios::binary);
-  return std::string(std::istreambuf_iterator<char>(f), {});
-}
-
-std::vector<fs::path> ListFiles(const fs::path& root) {
-  std::vector<fs::path> files;
-  for (const auto& e : fs::recursive_directory_iterator(root))
-    if (e.is_regular_file()) files.push_back(fs::relative(e.path(), root));
-  std::sort(files.begin(), files.end());
-  return files;
 }
 
 class CleanupEnvironment : public ::testing::Environment {
