@@ -147,23 +147,34 @@ struct Renderer::Impl {
       const float cosi = std::max(0.15f, std::fabs(h.n.dot(d)));
       sr = detail::ShadeSurface(ctx, s, p, h.n, h.t * pixel_angle / cosi);
     }
-    const float ndl = h.n.dot(sun_dir);
-    float sun = 0;
-    if (ndl > 0) {
-      sun = ndl;
-      if (options.camera.shadows && Occluded(p + 0.02f * h.n, sun_dir)) sun = 0;
-    }
-    // Hemisphere ambient: more from the sky above, a little bounce from below.
-    const float up = 0.5f + 0.5f * h.n.z();
-    const Vector3f ambient = sky_ambient * (0.35f + 0.65f * up) + Vector3f(0.2f, 0.2f, 0.18f) * (1 - up);
-    Vector3f c = sr.albedo.cwiseProduct(sun_color * sun + ambient) + Vector3f::Constant(sr.emission);
+    Vector3f c = Diffuse(sr.albedo, p, h.n) + Vector3f::Constant(sr.emission);
     if (sr.specular > 0) {
       const Vector3f refl = d - 2 * d.dot(h.n) * h.n;
-      const float fres = sr.specular * (0.3f + 0.7f * std::pow(1 - std::fabs(d.dot(h.n)), 3.0f));
+      const float fres = Fresnel(sr.specular, d, h.n);
       c = c * (1 - fres) + detail::SkyColor(textures, refl.z() < 0 ? Vector3f(refl.x(), refl.y(), -refl.z()) : refl,
                                             sun_dir, p, drift, cloud_height) * fres * 0.8f;
     }
     return c;
+  }
+
+  // Sun (with the town's shadow) and hemisphere ambient light on a surface
+  // of this albedo at p with unit normal n facing the viewer.
+  Vector3f Diffuse(const Vector3f& albedo, const Vector3f& p, const Vector3f& n) const {
+    const float ndl = n.dot(sun_dir);
+    float sun = 0;
+    if (ndl > 0) {
+      sun = ndl;
+      if (options.camera.shadows && Occluded(p + 0.02f * n, sun_dir)) sun = 0;
+    }
+    // Hemisphere ambient: more from the sky above, a little bounce from below.
+    const float up = 0.5f + 0.5f * n.z();
+    const Vector3f ambient = sky_ambient * (0.35f + 0.65f * up) + Vector3f(0.2f, 0.2f, 0.18f) * (1 - up);
+    return albedo.cwiseProduct(sun_color * sun + ambient);
+  }
+
+  // Share of a mirror reflection of weight `specular` seen along d (Schlick-like).
+  static float Fresnel(float specular, const Vector3f& d, const Vector3f& n) {
+    return specular * (0.3f + 0.7f * std::pow(1 - std::fabs(d.dot(n)), 3.0f));
   }
 
   // The ego vehicle at pixel (x, y): white paint with a clear-coat
@@ -179,14 +190,9 @@ struct Renderer::Impl {
     const Vector3f albedo = paint ? Vector3f(0.62f, 0.62f, 0.60f)
                                   : (part == detail::EgoPart::kSensor ? Vector3f(0.05f, 0.05f, 0.05f)
                                                                       : Vector3f(0.12f, 0.12f, 0.13f));
-    float sun = std::max(0.0f, n.dot(sun_dir));
-    if (sun > 0 && options.camera.shadows && Occluded(p + 0.02f * n, sun_dir)) sun = 0;
-    const float up = 0.5f + 0.5f * n.z();
-    const Vector3f ambient = sky_ambient * (0.35f + 0.65f * up) + Vector3f(0.2f, 0.2f, 0.18f) * (1 - up);
-    Vector3f c = albedo.cwiseProduct(sun_color * sun + ambient);
-    const float spec = paint ? 0.35f : 0.1f;
+    const Vector3f c = Diffuse(albedo, p, n);
     const Vector3f refl = d - 2 * d.dot(n) * n;
-    const float fres = spec * (0.3f + 0.7f * std::pow(1 - std::fabs(d.dot(n)), 3.0f));
+    const float fres = Fresnel(paint ? 0.35f : 0.1f, d, n);
     float unused;
     const Vector3f seen = Trace(p + 0.02f * n, refl.normalized(), pixel_angle, drift, &unused);
     return c * (1 - fres) + seen * fres;
