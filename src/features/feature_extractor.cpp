@@ -36,15 +36,23 @@ FeatureExtractor::FeatureExtractor(const Options& options) : options_(options) {
     mask_png_ = cv::imread(options_.mask_path, cv::IMREAD_GRAYSCALE);
     HDPV_INPUT_CHECK(!mask_png_.empty(),
                      options_.mask_path << ": cannot read the feature mask (features.mask_path)");
+    mask_cache_ = BuildMask(mask_png_.cols, mask_png_.rows);
   }
 }
 
 void FeatureExtractor::SetMaskImage(const cv::Mat& usable) {
   HDPV_CHECK(usable.type() == CV_8U && !usable.empty(), "SetMaskImage: CV_8U mask expected");
   mask_png_ = usable.clone();
+  mask_cache_ = BuildMask(mask_png_.cols, mask_png_.rows);
 }
 
 cv::Mat FeatureExtractor::Mask(int width, int height) const {
+  // Every frame of a sequence has the mask image's size: built once.
+  if (!mask_cache_.empty() && mask_cache_.cols == width && mask_cache_.rows == height) return mask_cache_;
+  return BuildMask(width, height);
+}
+
+cv::Mat FeatureExtractor::BuildMask(int width, int height) const {
   cv::Mat mask(height, width, CV_8U, cv::Scalar(255));
   const int top = static_cast<int>(std::floor(options_.mask_top_fraction * height));
   const int bottom = static_cast<int>(std::floor(options_.mask_bottom_fraction * height));

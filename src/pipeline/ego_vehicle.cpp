@@ -53,18 +53,18 @@ std::string JpegBase64(const cv::Mat& image, int max_width) {
   if (image.cols > max_width) {
     cv::resize(image, scaled, cv::Size(max_width, image.rows * max_width / image.cols), 0, 0, cv::INTER_AREA);
   }
-  std::vector<uchar> png;
-  HDPV_CHECK(cv::imencode(".jpg", scaled, png, {cv::IMWRITE_JPEG_QUALITY, 85}), "JPEG encoding failed");
+  std::vector<uchar> jpeg;
+  HDPV_CHECK(cv::imencode(".jpg", scaled, jpeg, {cv::IMWRITE_JPEG_QUALITY, 85}), "JPEG encoding failed");
   static const char* kAlphabet = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
   std::string out;
-  out.reserve((png.size() + 2) / 3 * 4);
-  for (size_t i = 0; i < png.size(); i += 3) {
-    const unsigned b0 = png[i], b1 = i + 1 < png.size() ? png[i + 1] : 0, b2 = i + 2 < png.size() ? png[i + 2] : 0;
+  out.reserve((jpeg.size() + 2) / 3 * 4);
+  for (size_t i = 0; i < jpeg.size(); i += 3) {
+    const unsigned b0 = jpeg[i], b1 = i + 1 < jpeg.size() ? jpeg[i + 1] : 0, b2 = i + 2 < jpeg.size() ? jpeg[i + 2] : 0;
     const unsigned v = (b0 << 16) | (b1 << 8) | b2;
     out += kAlphabet[(v >> 18) & 63];
     out += kAlphabet[(v >> 12) & 63];
-    out += i + 1 < png.size() ? kAlphabet[(v >> 6) & 63] : '=';
-    out += i + 2 < png.size() ? kAlphabet[v & 63] : '=';
+    out += i + 1 < jpeg.size() ? kAlphabet[(v >> 6) & 63] : '=';
+    out += i + 2 < jpeg.size() ? kAlphabet[v & 63] : '=';
   }
   return out;
 }

@@ -127,6 +127,7 @@ RunSummary RunSlam(const RunRequest& request) {
 
   SlamSystem slam(options, dataset.cam_from_lidar());
   const std::optional<EgoVehicle> ego = MaskEgoVehicle(options, out, &slam);
+  const std::string ego_source = ego ? "estimated" : (options.features.mask_path.empty() ? "none" : "mask_path");
   core::Progress progress("hdpv_slam", dataset.size(), options.output.progress);
   const std::vector<double> stamps = dataset.Timestamps();
   for (size_t i = 0; i < dataset.size(); ++i) {
@@ -219,8 +220,7 @@ RunSummary RunSlam(const RunRequest& request) {
        << ",\n  \"rejected\": {\"tracking_outliers\": " << st.tracking_rejected
        << ", \"landmarks_culled\": " << st.landmarks_culled << ", \"lidar_returns_on_mask\": " << st.lidar_on_mask
        << "}"
-       << ",\n  \"ego_mask\": {\"source\": \""
-       << (ego ? "estimated" : (options.features.mask_path.empty() ? "none" : "mask_path")) << "\", \"fraction\": "
+       << ",\n  \"ego_mask\": {\"source\": \"" << ego_source << "\", \"fraction\": "
        << Num(ego ? ego->mask.fraction : 0.0) << ", \"frames_compared\": " << (ego ? ego->mask.frames_used : 0)
        << "}"
        << ",\n  \"up_prior\": {\"enabled\": " << (options.mapping.up_prior.enabled ? "true" : "false")
@@ -274,7 +274,7 @@ RunSummary RunSlam(const RunRequest& request) {
                    {"keyframes", std::to_string(summary.keyframes)},
                    {"features with depth (mean share per frame)", Num(st.sum_or_fraction / n, 3)},
                    {"ego vehicle masked (share of the panorama)",
-                    ego ? Num(ego->mask.fraction, 3) : std::string(options.features.mask_path.empty() ? "off" : "mask_path")},
+                    ego ? Num(ego->mask.fraction, 3) : ego_source},
                    {"map points", std::to_string(summary.map_points)},
                    {"depth association updates (a / b)",
                     std::to_string(a.updated_policy_a) + " / " + std::to_string(a.updated_policy_b)},

@@ -121,6 +121,7 @@ class FeatureExtractor {
   FrameFeatures Extract(const cv::Mat& image) const;
 
   // The usable-pixel mask for a width x height frame (CV_8U, 255 = usable).
+  // At the mask image's size it is the extractor's own copy: read, do not write.
   cv::Mat Mask(int width, int height) const;
 
   // Replaces the mask PNG's pixels (non-zero = usable; resized to each frame
@@ -132,7 +133,9 @@ class FeatureExtractor {
 
  private:
   Options options_;
-  cv::Mat mask_png_;  // as read, CV_8U; empty when none
+  cv::Mat BuildMask(int width, int height) const;
+  cv::Mat mask_png_;    // as read, CV_8U; empty when none
+  cv::Mat mask_cache_;  // BuildMask at mask_png_'s size; empty when no mask image
 };
 
 }  // namespace hdpv::features
