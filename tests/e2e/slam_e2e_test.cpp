@@ -202,7 +202,7 @@ TEST(SlamE2E, GroundTruthDepthNeedsDepthGtAndRunsWithIt) {
 }
 
 // hdpv_depth on three frames: PanoDARS's own OR_t gives depth to features the
-// baseline leaves without (session 9: the tool intersected PanoDARS's mask
+// baseline leaves without (before commit efce4ff the tool intersected PanoDARS's mask
 // with the baseline's before counting, and reported none).
 TEST(SlamE2E, DepthToolCountsEachMethodsOwnFeatures) {
   ASSERT_FALSE(Sequence().empty());

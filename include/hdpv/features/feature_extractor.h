@@ -72,8 +72,8 @@ struct FeatureExtractorOptions {
   // Standard deviation of a keypoint's position at octave 0 (px; times
   // scale_factor^octave above): the bearing sigma of every residual and gate
   // downstream. Matched keypoints of consecutive generated panoramas differ
-  // from the ground-truth projection by 0.45 px rms per axis (docs/results.md,
-  // session 7); 1 px let 2.45 px errors in at full weight, and the
+  // from the ground-truth projection by 0.45 px rms per axis (measured at
+  // commit 25b41e2); 1 px let 2.45 px errors in at full weight, and the
   // frame-to-frame rotation error was 1.5x what it is at 0.5 px.
   double keypoint_sigma_px = 0.5;
 

@@ -2,7 +2,7 @@
 // The camera's up direction from the vertical edges in a panorama.
 //
 // Why: frame-to-frame tracking drifts in roll and pitch as well as in yaw,
-// and on generated streets that drift is a bias (docs/results.md, session 5:
+// and on generated streets that drift is a bias (measured at commit 83a59a1:
 // features whose true depth exceeds their LiDAR depth tilt the camera nose
 // up in forward motion), which makes the trajectory climb. Building corners,
 // poles, window jambs and tree trunks are vertical in the world; each one

@@ -111,7 +111,7 @@ struct LoopClosingOptions {
   // at every intersection. Over seqB 2 km and 7 km, seqC 8.8 km, seqD and
   // seqC22, 334 wrong places reached 30-106 pose inliers, 24 of them >= 70,
   // with 0-3 above -1 m (crosswalks); the 22 true closures had 18-78
-  // (session 8, docs/results.md). 10 sits between the two.
+  // (measured at commit 8f112cb). 10 sits between the two.
   double structure_min_z_m = -1.0;
   int min_structure_inliers = 10;
   // The chi2 thresholds of `pose` and of `ba.solver` are stated at a 1 px
@@ -123,7 +123,7 @@ struct LoopClosingOptions {
   // max_correction_fraction * (path length from the candidate to the query);
   // a larger jump is more likely a wrong place than drift (RTE is ~1-2 %).
   // 0.05: ten times the RTE of our runs. A wrong place 100 m away after
-  // 1.2 km of path passed the earlier 0.1 (seqC22, session 7).
+  // 1.2 km of path passed the earlier 0.1 (seqC22, commit ce8b94f).
   double max_correction_m = 2.0;
   double max_correction_fraction = 0.05;
   // The same for the query's rotation: at most max_correction_deg +

@@ -13,7 +13,7 @@ namespace hdpv::mapping {
 struct LocalBAOptions {
   // 6, not 10: with keypoint_sigma_px 0.5 tracking inserts ~1.8x more
   // keyframes; a 6-keyframe window keeps local BA's time per frame while the
-  // extra keyframes cut the rotation error over 25 m by 28-50 % (docs/results.md, session 7).
+  // extra keyframes cut the rotation error over 25 m by 28-50 % (commit 25b41e2).
   int max_window_keyframes = 6;  // the keyframe + its best covisible (0: all covisible)
   int min_shared = 1;             // covisibility weight to join the window
   int max_fixed_keyframes = 0;    // cap on fixed keyframes, most covisible first (0: all)
@@ -30,7 +30,7 @@ struct LocalBAOptions {
   optim::BundleAdjuster::Options solver;
 
   // Local BA skips the solver's non-robust refinement stage: it cost a third
-  // of local BA's time and did not change the accuracy (docs/results.md, session 7).
+  // of local BA's time and did not change the accuracy (commit 25b41e2).
   LocalBAOptions() { solver.refine_iterations = 0; }
 
   template <class V>

@@ -51,7 +51,7 @@ struct DepthStageOptions {
 // Section "mapping.up_prior": each keyframe's up direction measured from the
 // vertical edges in its panorama (features/vertical.h) becomes a roll/pitch
 // prior in local BA. Not in the paper: it bounds the tilt drift that
-// frame-to-frame tracking accumulates (docs/results.md, session 6). The
+// frame-to-frame tracking accumulates (measured at commit 88c5b54). The
 // world's up is the mean of the first world_up_keyframes measurements taken
 // to the world with their keyframes' poses, then frozen.
 struct UpPriorOptions {
