@@ -2,12 +2,11 @@
 
 #include <sys/resource.h>
 
-#include <opencv2/core.hpp>
-#include <opencv2/imgcodecs.hpp>
-
 #include <cmath>
 #include <fstream>
 #include <iomanip>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
 #include <sstream>
 
 #include "hdpv/core/fs.h"
@@ -42,12 +41,15 @@ void WriteMapPly(const std::filesystem::path& path, const mapping::Map& map) {
     out << "ply\nformat ascii 1.0\ncomment hdpv map points; colour = provenance: blue = LiDAR depth, "
            "orange = triangulated, green = moved by depth association\n"
         << "element vertex " << map.NumLandmarks()
-        << "\nproperty float x\nproperty float y\nproperty float z\nproperty uchar red\nproperty uchar green\n"
+        << "\nproperty float x\nproperty float y\nproperty float z\nproperty uchar red\nproperty uchar "
+           "green\n"
            "property uchar blue\nproperty int observations\nend_header\n";
     for (const auto& [id, lm] : map.landmarks()) {
       int r = 40, g = 110, b = 230;
-      if (lm.modified_by_depth) r = 40, g = 190, b = 60;
-      else if (lm.origin == mapping::LandmarkOrigin::kTriangulation) r = 240, g = 140, b = 20;
+      if (lm.modified_by_depth)
+        r = 40, g = 190, b = 60;
+      else if (lm.origin == mapping::LandmarkOrigin::kTriangulation)
+        r = 240, g = 140, b = 20;
       out << static_cast<float>(lm.p_in_world.x()) << " " << static_cast<float>(lm.p_in_world.y()) << " "
           << static_cast<float>(lm.p_in_world.z()) << " " << r << " " << g << " " << b << " "
           << lm.NumObservations() << "\n";
@@ -73,9 +75,10 @@ std::optional<EgoVehicle> MaskEgoVehicle(const SlamOptions& options, const RunOu
   cv::bitwise_not(ego.mask.vehicle, usable);
   slam->SetFeatureMask(usable);
   WritePng(out.File("ego_mask.png"), usable);
-  HDPV_LOG_INFO("ego vehicle: {:.1f} % of the panorama masked ({} frames compared, {} static pixels, {:.1f} s); "
-                "written to ego_mask.png (255 = usable, usable as features.mask_path)",
-                100 * ego.mask.fraction, ego.mask.frames_used, ego.mask.static_pixels, ego.seconds);
+  HDPV_LOG_INFO(
+      "ego vehicle: {:.1f} % of the panorama masked ({} frames compared, {} static pixels, {:.1f} s); "
+      "written to ego_mask.png (255 = usable, usable as features.mask_path)",
+      100 * ego.mask.fraction, ego.mask.frames_used, ego.mask.static_pixels, ego.seconds);
   return ego;
 }
 
@@ -104,31 +107,11 @@ void MarkReobserved(const mapping::Map& map, int min_shared, eval::LoopEvalResul
   }
 }
 
-}  // namespace
-
-RunSummary RunSlam(const RunRequest& request) {
-  const SlamOptions& options = request.options;
-  core::Stopwatch wall;
-  // Everything that can fail on bad input happens before any frame is processed.
-  const io::YutoDataset dataset = io::YutoDataset::Open(options.dataset);
-  if (options.depth.ground_truth_depth && !dataset.has_depth_gt())
-    throw InputError("depth.ground_truth_depth: " + dataset.depth_gt_dir().string() +
-                           " does not exist (only simulated sequences have depth ground truth)");
-  RunOutput out(request.output_dir, request.overwrite);
-  core::LoggingOptions log;
-  log.level = options.log_level;
-  log.file = out.File("run.log").string();
-  core::SetupLogging(log);
-  const std::string config_yaml = core::WriteOptions(options);
-  core::WriteFileAtomically(out.File("config_effective.yaml"), [&](std::ostream& o) { o << config_yaml; });
-  HDPV_LOG_INFO("dataset {}: {} frames {}x{}, calibration {} / {}", options.dataset.path, dataset.size(),
-                dataset.image_width(), dataset.image_height(), dataset.calibration().lcp_path.string(),
-                dataset.calibration().ccp_path.string());
-
-  SlamSystem slam(options, dataset.cam_from_lidar());
-  const std::optional<EgoVehicle> ego = MaskEgoVehicle(options, out, &slam);
-  const std::string ego_source = ego ? "estimated" : (options.features.mask_path.empty() ? "none" : "mask_path");
-  core::Progress progress("hdpv_slam", dataset.size(), options.output.progress);
+// Every frame of the recording through the SLAM system, in order, with the
+// progress line; a frame that cannot be loaded is skipped and named.
+void TrackSequence(const io::YutoDataset& dataset, bool show_progress, const core::Stopwatch& wall,
+                   SlamSystem* slam) {
+  core::Progress progress("hdpv_slam", dataset.size(), show_progress);
   const std::vector<double> stamps = dataset.Timestamps();
   for (size_t i = 0; i < dataset.size(); ++i) {
     core::Stopwatch load;
@@ -136,21 +119,23 @@ RunSummary RunSlam(const RunRequest& request) {
     const std::optional<io::Frame> frame = dataset.Load(i, &error);
     if (!frame) {
       HDPV_LOG_WARN("frame {} skipped: {}", i, error);
-      slam.SkipFrame(i, stamps[i]);
+      slam->SkipFrame(i, stamps[i]);
       continue;
     }
-    slam.ProcessFrame(*frame, load.ElapsedMs());
-    const SlamStats& st = slam.stats();
+    slam->ProcessFrame(*frame, load.ElapsedMs());
+    const SlamStats& st = slam->stats();
     std::ostringstream extra;
-    extra << std::fixed << std::setprecision(1) << "kf " << slam.map().NumKeyframes() << " pts "
-          << slam.map().NumLandmarks() << " lost " << st.frames_lost << " fps "
+    extra << std::fixed << std::setprecision(1) << "kf " << slam->map().NumKeyframes() << " pts "
+          << slam->map().NumLandmarks() << " lost " << st.frames_lost << " fps "
           << (i + 1) / std::max(1e-9, wall.ElapsedMs() / 1000.0);
     progress.Update(i + 1, extra.str());
   }
   progress.Finish();
+}
 
-  const SlamStats& st = slam.stats();
-  const io::Trajectory est = ToTrajectory(slam.Trajectory());
+// trajectory_tum.txt, keyframes_tum.txt, lost_frames.txt, map.ply, loops.csv.
+void WriteTrajectoryFiles(const RunOutput& out, const SlamOptions& options, const SlamSystem& slam,
+                          const io::Trajectory& est) {
   io::WriteTumTrajectory(out.File("trajectory_tum.txt"), est);
   io::Trajectory kfs;
   for (const auto& [id, kf] : slam.map().keyframes()) kfs.push_back({kf.timestamp_s, kf.WorldFromCam()});
@@ -167,16 +152,191 @@ RunSummary RunSlam(const RunRequest& request) {
   if (options.output.write_map) WriteMapPly(out.File("map.ply"), slam.map());
   if (options.loop_closing.enabled) {
     core::WriteFileAtomically(out.File("loops.csv"), [&](std::ostream& o) {
-      o << "query_frame,candidate_frame,closed,bow_score,inliers_3d,pose_inliers,pose_matches,structure_inliers,scale,correction_m,time_s,reason\n";
+      o << "query_frame,candidate_frame,closed,bow_score,inliers_3d,pose_inliers,pose_matches,structure_"
+           "inliers,"
+           "scale,correction_m,time_s,reason\n";
       for (const auto& l : slam.loop_records()) {
         o << l.query_frame << "," << l.candidate_frame << "," << (l.result.closed ? 1 : 0) << ","
           << Num(l.result.bow_score) << "," << l.result.inliers << "," << l.result.pose_inliers << ","
-          << l.result.pose_matches << "," << l.result.structure_inliers << ","
-          << Num(l.result.scale) << "," << Num(l.result.correction_m) << "," << Num(l.result.time_s) << ",\""
-          << l.result.reason << "\"\n";
+          << l.result.pose_matches << "," << l.result.structure_inliers << "," << Num(l.result.scale) << ","
+          << Num(l.result.correction_m) << "," << Num(l.result.time_s) << ",\"" << l.result.reason << "\"\n";
       }
     });
   }
+}
+
+// The estimate against the reference poses, when the sequence has them.
+struct RunEvaluation {
+  std::optional<eval::EvalResult> ev;
+  io::Trajectory gt;
+  std::optional<eval::LoopEvalResult> loops;  // with loop closing on
+};
+
+RunEvaluation EvaluateRun(const SlamOptions& options, const io::YutoDataset& dataset, const SlamSystem& slam,
+                          const io::Trajectory& est) {
+  RunEvaluation r;
+  if (dataset.rows().empty() || est.size() < 3) return r;
+  const std::vector<double> stamps = dataset.Timestamps();
+  const auto gt_poses = dataset.GroundTruthPoses();
+  for (size_t i = 0; i < gt_poses.size(); ++i) r.gt.push_back({stamps[i], gt_poses[i]});
+  r.ev = eval::Evaluate(r.gt, est, eval::Pairing::kByTime, options.evaluation);
+  if (options.loop_closing.enabled) {
+    std::vector<eval::LoopAttempt> attempts;
+    for (const auto& l : slam.loop_records()) {
+      const geometry::Sim3d& s = l.result.candidate_from_query;
+      attempts.push_back({l.query_frame, l.candidate_frame, l.result.closed,
+                          geometry::Rigid3d(s.rotation.normalized(), s.translation)});
+    }
+    r.loops = eval::EvaluateLoops(gt_poses, attempts, options.evaluation.loops);
+    MarkReobserved(slam.map(), options.loop_closing.covisible_min_weight, &*r.loops);
+  }
+  return r;
+}
+
+// What one run made, shared by metrics.json and the report.
+struct RunFacts {
+  const SlamOptions& options;
+  const SlamSystem& slam;
+  const std::optional<EgoVehicle>& ego;
+  std::string ego_source;  // estimated | mask_path | none
+  size_t frames_tracked;
+  std::vector<std::pair<std::string, double>> stage_ms;  // per frame
+  double features_with_depth;                            // mean share per frame
+};
+
+std::string MetricsJson(const RunFacts& f, const RunSummary& summary, const RunEvaluation& e) {
+  const SlamOptions& options = f.options;
+  const SlamStats& st = f.slam.stats();
+  std::ostringstream json;
+  json << "{\n";
+  if (e.ev) {
+    json << "  \"ate_rmse_m\": " << Num(summary.ate_rmse_m)
+         << ",\n  \"rte_percent\": " << Num(summary.rte_percent)
+         << ",\n  \"rre_deg_per_m\": " << Num(summary.rre_deg_per_m)
+         << ",\n  \"n_pairs\": " << e.ev->kitti.n_pairs << ",\n";
+  }
+  const auto& a = st.association;
+  json << "  \"frames\": " << summary.frames << ",\n  \"frames_tracked\": " << f.frames_tracked
+       << ",\n  \"frames_lost\": " << st.frames_lost << ",\n  \"frames_skipped\": " << st.frames_skipped
+       << ",\n  \"map_segments\": " << st.segments << ",\n  \"keyframes\": " << summary.keyframes
+       << ",\n  \"map_points\": " << summary.map_points
+       << ",\n  \"landmarks_from_depth\": " << st.landmarks_from_depth
+       << ",\n  \"landmarks_triangulated\": " << st.landmarks_triangulated
+       << ",\n  \"features_with_depth_fraction\": " << Num(f.features_with_depth)
+       << ",\n  \"rejected\": {\"tracking_outliers\": " << st.tracking_rejected
+       << ", \"landmarks_culled\": " << st.landmarks_culled
+       << ", \"lidar_returns_on_mask\": " << st.lidar_on_mask << "}"
+       << ",\n  \"ego_mask\": {\"source\": \"" << f.ego_source
+       << "\", \"fraction\": " << Num(f.ego ? f.ego->mask.fraction : 0.0)
+       << ", \"frames_compared\": " << (f.ego ? f.ego->mask.frames_used : 0) << "}"
+       << ",\n  \"up_prior\": {\"enabled\": " << (options.mapping.up_prior.enabled ? "true" : "false")
+       << ", \"keyframes_measured\": " << st.up_measured << ", \"keyframes_refused\": " << st.up_refused
+       << "}"
+       << ",\n  \"depth_association\": {\"enabled\": "
+       << (options.depth_association.enabled ? "true" : "false")
+       << ", \"theta_m\": " << Num(options.depth_association.theta_m)
+       << ", \"updated_policy_a\": " << a.updated_policy_a << ", \"updated_policy_b\": " << a.updated_policy_b
+       << ", \"beyond_theta\": " << a.beyond_theta << ", \"kept\": " << a.kept
+       << ", \"outside_or\": " << a.outside_or << ", \"no_point\": " << a.no_point
+       << "},\n  \"densifier\": \"" << options.depth.densifier.method
+       << "\",\n  \"loop_closing\": " << (options.loop_closing.enabled ? "true" : "false")
+       << ",\n  \"loops_detected\": " << st.loops_detected << ",\n  \"loops_closed\": " << st.loops_closed
+       << ",\n  \"loop_s\": " << Num(st.loop_s) << ",\n  \"wall_s\": " << Num(summary.wall_s)
+       << ",\n  \"fps\": " << Num(summary.fps) << ",\n  \"peak_rss_mb\": " << Num(PeakRssMb())
+       << ",\n  \"stage_ms\": {";
+  for (size_t i = 0; i < f.stage_ms.size(); ++i) {
+    json << (i ? ", " : "") << "\"" << f.stage_ms[i].first << "\": " << Num(f.stage_ms[i].second, 4);
+  }
+  json << "}";
+  if (e.loops) json << ",\n  \"loop_evaluation\": " << eval::ToJson(*e.loops);
+  if (e.ev) json << ",\n  \"evaluation\": " << eval::ToJson(*e.ev);
+  json << "\n}\n";
+  return json.str();
+}
+
+std::string LoopEventsCell(const std::optional<eval::LoopEvalResult>& loops) {
+  if (!loops) return "loop closing off";
+  auto kind = [&](eval::RevisitKind k) {
+    return std::to_string(loops->EventsClosed(k)) + "/" + std::to_string(loops->Events(k));
+  };
+  return kind(eval::RevisitKind::kSame) + " / " + kind(eval::RevisitKind::kOpposite) + " / " +
+         kind(eval::RevisitKind::kCrossing) + ", " + std::to_string(loops->FalseClosures());
+}
+
+std::string ReportHtml(const RunFacts& f, const RunSummary& summary, const RunEvaluation& e,
+                       const io::Trajectory& est, const std::string& config_yaml) {
+  const SlamStats& st = f.slam.stats();
+  const auto& a = st.association;
+  ReportInput rin;
+  rin.title = "hdpv_slam — " + f.options.dataset.path;
+  rin.ground_truth = e.gt;
+  for (const auto& p : est) {
+    const geometry::Sim3d& s = e.ev->ate.gt_from_est;
+    geometry::Rigid3d w(p.world_from_cam.rotation, s * p.world_from_cam.translation);
+    rin.estimate_aligned.push_back({p.t, w});
+  }
+  rin.evaluation = *e.ev;
+  rin.metrics = {
+      {"ATE RMSE (m)", Num(summary.ate_rmse_m, 4)},
+      {"RTE (%)", Num(summary.rte_percent, 4)},
+      {"RRE (deg/m)", Num(summary.rre_deg_per_m, 4)},
+      {"scale error (%, median over 50 m windows)", Num(100 * e.ev->scale.median, 3)},
+      {"frames / tracked / lost / skipped",
+       std::to_string(summary.frames) + " / " + std::to_string(est.size()) + " / " +
+           std::to_string(st.frames_lost) + " / " + std::to_string(st.frames_skipped)},
+      {"keyframes", std::to_string(summary.keyframes)},
+      {"features with depth (mean share per frame)", Num(f.features_with_depth, 3)},
+      {"ego vehicle masked (share of the panorama)", f.ego ? Num(f.ego->mask.fraction, 3) : f.ego_source},
+      {"map points", std::to_string(summary.map_points)},
+      {"depth association updates (a / b)",
+       std::to_string(a.updated_policy_a) + " / " + std::to_string(a.updated_policy_b)},
+      {"loops detected / closed",
+       std::to_string(st.loops_detected) + " / " + std::to_string(st.loops_closed)},
+      {"true revisits closed (same / opposite / crossing direction), false closures",
+       LoopEventsCell(e.loops)},
+      {"wall time (s), fps", Num(summary.wall_s, 4) + ", " + Num(summary.fps, 4)},
+      {"peak memory (MB)", Num(PeakRssMb(), 4)}};
+  rin.stage_ms = f.stage_ms;
+  rin.config_yaml = config_yaml;
+  if (f.ego) {
+    rin.ego_mask_jpeg_base64 = JpegBase64(f.ego->overlay);
+    std::ostringstream cap;
+    cap << std::fixed << std::setprecision(1) << "Found from " << f.ego->mask.frames_used
+        << " frames spread over the sequence: " << 100 * f.ego->mask.fraction
+        << " % of the panorama (red) gets no features. Written as ego_mask.png.";
+    rin.ego_mask_caption = cap.str();
+  }
+  return RenderReportHtml(rin);
+}
+
+}  // namespace
+
+RunSummary RunSlam(const RunRequest& request) {
+  const SlamOptions& options = request.options;
+  core::Stopwatch wall;
+  // Everything that can fail on bad input happens before any frame is processed.
+  const io::YutoDataset dataset = io::YutoDataset::Open(options.dataset);
+  if (options.depth.ground_truth_depth && !dataset.has_depth_gt())
+    throw InputError("depth.ground_truth_depth: " + dataset.depth_gt_dir().string() +
+                     " does not exist (only simulated sequences have depth ground truth)");
+  RunOutput out(request.output_dir, request.overwrite);
+  core::LoggingOptions log;
+  log.level = options.log_level;
+  log.file = out.File("run.log").string();
+  core::SetupLogging(log);
+  const std::string config_yaml = core::WriteOptions(options);
+  core::WriteFileAtomically(out.File("config_effective.yaml"), [&](std::ostream& o) { o << config_yaml; });
+  HDPV_LOG_INFO("dataset {}: {} frames {}x{}, calibration {} / {}", options.dataset.path, dataset.size(),
+                dataset.image_width(), dataset.image_height(), dataset.calibration().lcp_path.string(),
+                dataset.calibration().ccp_path.string());
+
+  SlamSystem slam(options, dataset.cam_from_lidar());
+  const std::optional<EgoVehicle> ego = MaskEgoVehicle(options, out, &slam);
+  TrackSequence(dataset, options.output.progress, wall, &slam);
+
+  const SlamStats& st = slam.stats();
+  const io::Trajectory est = ToTrajectory(slam.Trajectory());
+  WriteTrajectoryFiles(out, options, slam, est);
 
   RunSummary summary;
   summary.frames = dataset.size();
@@ -186,130 +346,42 @@ RunSummary RunSlam(const RunRequest& request) {
   summary.map_points = slam.map().NumLandmarks();
   summary.wall_s = wall.ElapsedMs() / 1000.0;
   summary.fps = st.frames / std::max(1e-9, summary.wall_s);
+  const RunEvaluation evaluation = EvaluateRun(options, dataset, slam, est);
+  if (evaluation.ev) {
+    summary.has_metrics = true;
+    summary.ate_rmse_m = evaluation.ev->ate.stats.rmse;
+    summary.rte_percent = evaluation.ev->kitti.rte_percent;
+    summary.rre_deg_per_m = evaluation.ev->kitti.rre_deg_per_m;
+  }
 
   const double n = std::max<size_t>(1, st.frames);
-  const std::vector<std::pair<std::string, double>> stage_ms = {
-      {"load", st.total_ms.load / n},         {"depth", st.total_ms.depth / n},
-      {"features", st.total_ms.features / n}, {"tracking", st.total_ms.tracking / n},
-      {"association", st.total_ms.association / n}, {"mapping", st.total_ms.mapping / n},
-      {"loop", st.total_ms.loop / n}};
-
-  std::ostringstream json;
-  json << "{\n";
-  std::optional<eval::EvalResult> ev;
-  io::Trajectory gt;
-  if (!dataset.rows().empty() && est.size() >= 3) {
-    const auto gt_poses = dataset.GroundTruthPoses();
-    for (size_t i = 0; i < gt_poses.size(); ++i) gt.push_back({stamps[i], gt_poses[i]});
-    ev = eval::Evaluate(gt, est, eval::Pairing::kByTime, options.evaluation);
-    summary.has_metrics = true;
-    summary.ate_rmse_m = ev->ate.stats.rmse;
-    summary.rte_percent = ev->kitti.rte_percent;
-    summary.rre_deg_per_m = ev->kitti.rre_deg_per_m;
-    json << "  \"ate_rmse_m\": " << Num(summary.ate_rmse_m) << ",\n  \"rte_percent\": " << Num(summary.rte_percent)
-         << ",\n  \"rre_deg_per_m\": " << Num(summary.rre_deg_per_m) << ",\n  \"n_pairs\": " << ev->kitti.n_pairs
-         << ",\n";
-  }
-  const auto& a = st.association;
-  json << "  \"frames\": " << summary.frames << ",\n  \"frames_tracked\": " << est.size()
-       << ",\n  \"frames_lost\": " << st.frames_lost << ",\n  \"frames_skipped\": " << st.frames_skipped
-       << ",\n  \"map_segments\": " << st.segments << ",\n  \"keyframes\": " << summary.keyframes
-       << ",\n  \"map_points\": " << summary.map_points << ",\n  \"landmarks_from_depth\": " << st.landmarks_from_depth
-       << ",\n  \"landmarks_triangulated\": " << st.landmarks_triangulated
-       << ",\n  \"features_with_depth_fraction\": " << Num(st.sum_or_fraction / n)
-       << ",\n  \"rejected\": {\"tracking_outliers\": " << st.tracking_rejected
-       << ", \"landmarks_culled\": " << st.landmarks_culled << ", \"lidar_returns_on_mask\": " << st.lidar_on_mask
-       << "}"
-       << ",\n  \"ego_mask\": {\"source\": \"" << ego_source << "\", \"fraction\": "
-       << Num(ego ? ego->mask.fraction : 0.0) << ", \"frames_compared\": " << (ego ? ego->mask.frames_used : 0)
-       << "}"
-       << ",\n  \"up_prior\": {\"enabled\": " << (options.mapping.up_prior.enabled ? "true" : "false")
-       << ", \"keyframes_measured\": " << st.up_measured << ", \"keyframes_refused\": " << st.up_refused << "}"
-       << ",\n  \"depth_association\": {\"enabled\": " << (options.depth_association.enabled ? "true" : "false")
-       << ", \"theta_m\": " << Num(options.depth_association.theta_m) << ", \"updated_policy_a\": " << a.updated_policy_a
-       << ", \"updated_policy_b\": " << a.updated_policy_b << ", \"beyond_theta\": " << a.beyond_theta
-       << ", \"kept\": " << a.kept << ", \"outside_or\": " << a.outside_or << ", \"no_point\": " << a.no_point
-       << "},\n  \"densifier\": \"" << options.depth.densifier.method << "\",\n  \"loop_closing\": "
-       << (options.loop_closing.enabled ? "true" : "false") << ",\n  \"loops_detected\": " << st.loops_detected
-       << ",\n  \"loops_closed\": " << st.loops_closed << ",\n  \"loop_s\": " << Num(st.loop_s)
-       << ",\n  \"wall_s\": " << Num(summary.wall_s) << ",\n  \"fps\": " << Num(summary.fps)
-       << ",\n  \"peak_rss_mb\": " << Num(PeakRssMb()) << ",\n  \"stage_ms\": {";
-  for (size_t i = 0; i < stage_ms.size(); ++i) {
-    json << (i ? ", " : "") << "\"" << stage_ms[i].first << "\": " << Num(stage_ms[i].second, 4);
-  }
-  json << "}";
-  std::optional<eval::LoopEvalResult> loop_ev;
-  if (ev && options.loop_closing.enabled) {
-    std::vector<eval::LoopAttempt> attempts;
-    for (const auto& l : slam.loop_records()) {
-      const geometry::Sim3d& s = l.result.candidate_from_query;
-      attempts.push_back({l.query_frame, l.candidate_frame, l.result.closed,
-                          geometry::Rigid3d(s.rotation.normalized(), s.translation)});
-    }
-    loop_ev = eval::EvaluateLoops(dataset.GroundTruthPoses(), attempts, options.evaluation.loops);
-    MarkReobserved(slam.map(), options.loop_closing.covisible_min_weight, &*loop_ev);
-    json << ",\n  \"loop_evaluation\": " << eval::ToJson(*loop_ev);
-  }
-  if (ev) json << ",\n  \"evaluation\": " << eval::ToJson(*ev);
-  json << "\n}\n";
-  core::WriteFileAtomically(out.File("metrics.json"), [&](std::ostream& o) { o << json.str(); });
-
-  if (ev && options.output.write_report) {
-    ReportInput rin;
-    rin.title = "hdpv_slam — " + options.dataset.path;
-    rin.ground_truth = gt;
-    for (const auto& p : est) {
-      const geometry::Sim3d& s = ev->ate.gt_from_est;
-      geometry::Rigid3d w(p.world_from_cam.rotation, s * p.world_from_cam.translation);
-      rin.estimate_aligned.push_back({p.t, w});
-    }
-    rin.evaluation = *ev;
-    rin.metrics = {{"ATE RMSE (m)", Num(summary.ate_rmse_m, 4)},
-                   {"RTE (%)", Num(summary.rte_percent, 4)},
-                   {"RRE (deg/m)", Num(summary.rre_deg_per_m, 4)},
-                   {"scale error (%, median over 50 m windows)", Num(100 * ev->scale.median, 3)},
-                   {"frames / tracked / lost / skipped",
-                    std::to_string(summary.frames) + " / " + std::to_string(est.size()) + " / " +
-                        std::to_string(st.frames_lost) + " / " + std::to_string(st.frames_skipped)},
-                   {"keyframes", std::to_string(summary.keyframes)},
-                   {"features with depth (mean share per frame)", Num(st.sum_or_fraction / n, 3)},
-                   {"ego vehicle masked (share of the panorama)",
-                    ego ? Num(ego->mask.fraction, 3) : ego_source},
-                   {"map points", std::to_string(summary.map_points)},
-                   {"depth association updates (a / b)",
-                    std::to_string(a.updated_policy_a) + " / " + std::to_string(a.updated_policy_b)},
-                   {"loops detected / closed",
-                    std::to_string(st.loops_detected) + " / " + std::to_string(st.loops_closed)},
-                   {"true revisits closed (same / opposite / crossing direction), false closures",
-                    loop_ev ? std::to_string(loop_ev->EventsClosed(eval::RevisitKind::kSame)) + "/" +
-                                  std::to_string(loop_ev->Events(eval::RevisitKind::kSame)) + " / " +
-                                  std::to_string(loop_ev->EventsClosed(eval::RevisitKind::kOpposite)) + "/" +
-                                  std::to_string(loop_ev->Events(eval::RevisitKind::kOpposite)) + " / " +
-                                  std::to_string(loop_ev->EventsClosed(eval::RevisitKind::kCrossing)) + "/" +
-                                  std::to_string(loop_ev->Events(eval::RevisitKind::kCrossing)) + ", " +
-                                  std::to_string(loop_ev->FalseClosures())
-                            : std::string("loop closing off")},
-                   {"wall time (s), fps", Num(summary.wall_s, 4) + ", " + Num(summary.fps, 4)},
-                   {"peak memory (MB)", Num(PeakRssMb(), 4)}};
-    rin.stage_ms = stage_ms;
-    rin.config_yaml = config_yaml;
-    if (ego) {
-      rin.ego_mask_jpeg_base64 = JpegBase64(ego->overlay);
-      std::ostringstream cap;
-      cap << std::fixed << std::setprecision(1) << "Found from " << ego->mask.frames_used
-          << " frames spread over the sequence: " << 100 * ego->mask.fraction
-          << " % of the panorama (red) gets no features. Written as ego_mask.png.";
-      rin.ego_mask_caption = cap.str();
-    }
-    const std::string html = RenderReportHtml(rin);
+  const RunFacts facts{options,
+                       slam,
+                       ego,
+                       ego ? "estimated" : (options.features.mask_path.empty() ? "none" : "mask_path"),
+                       est.size(),
+                       {{"load", st.total_ms.load / n},
+                        {"depth", st.total_ms.depth / n},
+                        {"features", st.total_ms.features / n},
+                        {"tracking", st.total_ms.tracking / n},
+                        {"association", st.total_ms.association / n},
+                        {"mapping", st.total_ms.mapping / n},
+                        {"loop", st.total_ms.loop / n}},
+                       st.sum_or_fraction / n};
+  const std::string json = MetricsJson(facts, summary, evaluation);
+  core::WriteFileAtomically(out.File("metrics.json"), [&](std::ostream& o) { o << json; });
+  if (evaluation.ev && options.output.write_report) {
+    const std::string html = ReportHtml(facts, summary, evaluation, est, config_yaml);
     core::WriteFileAtomically(out.File("report.html"), [&](std::ostream& o) { o << html; });
   }
-  HDPV_LOG_INFO("keyframe mapping totals (ms): update {:.0f}, depth points {:.0f}, triangulation {:.0f}, "
-                "local BA {:.0f}, culling {:.0f}, up direction {:.0f} ({} keyframes measured, {} refused)",
-                st.mapping_ms.update, st.mapping_ms.depth_points, st.mapping_ms.triangulation, st.mapping_ms.local_ba,
-                st.mapping_ms.culling, st.mapping_ms.up, st.up_measured, st.up_refused);
-  HDPV_LOG_INFO("done: {} frames, {} lost, {} keyframes, {} map points, {:.1f} s ({:.1f} fps)", summary.frames,
-                st.frames_lost, summary.keyframes, summary.map_points, summary.wall_s, summary.fps);
+  HDPV_LOG_INFO(
+      "keyframe mapping totals (ms): update {:.0f}, depth points {:.0f}, triangulation {:.0f}, "
+      "local BA {:.0f}, culling {:.0f}, up direction {:.0f} ({} keyframes measured, {} refused)",
+      st.mapping_ms.update, st.mapping_ms.depth_points, st.mapping_ms.triangulation, st.mapping_ms.local_ba,
+      st.mapping_ms.culling, st.mapping_ms.up, st.up_measured, st.up_refused);
+  HDPV_LOG_INFO("done: {} frames, {} lost, {} keyframes, {} map points, {:.1f} s ({:.1f} fps)",
+                summary.frames, st.frames_lost, summary.keyframes, summary.map_points, summary.wall_s,
+                summary.fps);
   core::FlushLogging();
   core::SetupLogging(core::LoggingOptions{options.log_level, "", true});  // release run.log before the rename
   out.Commit();
