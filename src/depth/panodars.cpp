@@ -1,14 +1,13 @@
 #include "hdpv/depth/panodars.h"
 
-#include <opencv2/core/utility.hpp>
-#include <opencv2/imgproc.hpp>
-
 #include <algorithm>
 #include <array>
 #include <chrono>
 #include <cmath>
 #include <memory>
 #include <numeric>
+#include <opencv2/core/utility.hpp>
+#include <opencv2/imgproc.hpp>
 #include <random>
 
 #include "hdpv/core/error.h"
@@ -32,8 +31,8 @@ double Ms(Clock::time_point a, Clock::time_point b) {
 class WrappedDelaunay {
  public:
   // Sites with pixel rows in [row_min, row_max] of a width x height panorama.
-  WrappedDelaunay(const std::vector<cv::Point2f>& pts, int width, int height, int row_min, int row_max, int wrap,
-                  double max_edge) {
+  WrappedDelaunay(const std::vector<cv::Point2f>& pts, int width, int height, int row_min, int row_max,
+                  int wrap, double max_edge) {
     wrap_ = std::min(wrap, width);
     r0_ = std::max(0, row_min - 1);
     const int r0 = r0_, rows = std::min(height - 1, row_max + 1) - r0 + 1;
@@ -92,7 +91,7 @@ std::vector<Tap> Taps(int dst_size, int src_size) {
 // The network's view of the frame: the rows around the LiDAR, wrapped.
 struct Strip {
   int r0 = 0, r1 = 0, wrap = 0, width = 0;  // panorama rows [r0, r1), width W
-  std::vector<Tap> tx, ty;                   // crop pixel -> head output
+  std::vector<Tap> tx, ty;                  // crop pixel -> head output
   int out_cols = 0;
   float Sample(const Tensor& out, int pano_row, int pano_col) const {
     const Tap& a = ty[pano_row - r0];
@@ -204,8 +203,8 @@ void PanoDarsOptions::Check() const {
   }
 }
 
-cv::Mat CorrectWithDelaunay(const cv::Mat& network_range, const SparseDepth& sparse, const CorrectionOptions& options,
-                            cv::Mat* or_mask) {
+cv::Mat CorrectWithDelaunay(const cv::Mat& network_range, const SparseDepth& sparse,
+                            const CorrectionOptions& options, cv::Mat* or_mask) {
   const bool subpixel = options.subpixel;
   HDPV_CHECK(network_range.type() == CV_32F && network_range.size() == sparse.range.size(),
              "network depth must be CV_32F of the sparse depth's size");
@@ -219,7 +218,8 @@ cv::Mat CorrectWithDelaunay(const cv::Mat& network_range, const SparseDepth& spa
   const DenseDepth network{sparse.camera, network_range, network_range > 0};
   for (const DepthSample& s : sparse.samples) {
     const cv::Point2f p = SitePoint(s, subpixel);
-    const float d = subpixel ? SampleDepth(network, s.uv.cast<double>()) : network_range.at<float>(s.row, s.col);
+    const float d =
+        subpixel ? SampleDepth(network, s.uv.cast<double>()) : network_range.at<float>(s.row, s.col);
     if (!(d > 0) || !(s.range_m > 0)) continue;
     px.push_back(p);
     offset.push_back(s.range_m - d);  // d^s - d: moves the network onto the LiDAR
@@ -229,7 +229,8 @@ cv::Mat CorrectWithDelaunay(const cv::Mat& network_range, const SparseDepth& spa
     rmax = std::max(rmax, s.row);
   }
   if (px.size() < 3) return out;
-  const WrappedDelaunay q(px, network_range.cols, network_range.rows, rmin, rmax, options.wrap_px, options.max_edge_px);
+  const WrappedDelaunay q(px, network_range.cols, network_range.rows, rmin, rmax, options.wrap_px,
+                          options.max_edge_px);
   std::vector<float> site_offset, site_lidar, site_net;
   q.Expand(offset, &site_offset);
   q.Expand(lidar, &site_lidar);
@@ -272,7 +273,8 @@ PanoDarsDensifier::PanoDarsDensifier(const Options& options) : options_(options)
   net_ = Cnn::Load(options_.model);
 }
 
-PanoDarsDensifier::PanoDarsDensifier(const Options& options, Cnn net) : options_(options), net_(std::move(net)) {
+PanoDarsDensifier::PanoDarsDensifier(const Options& options, Cnn net)
+    : options_(options), net_(std::move(net)) {
   options_.Check();
   HDPV_CHECK(!net_.empty(), "empty network");
 }
@@ -281,25 +283,184 @@ DenseDepth PanoDarsDensifier::Densify(const cv::Mat& image_bgr, const SparseDept
   return Run(image_bgr, sparse, /*intermediates=*/false).depth;
 }
 
-PanoDarsResult PanoDarsDensifier::Run(const cv::Mat& image_bgr, const SparseDepth& all, bool intermediates) const {
-  const auto t0 = Clock::now();
-  // Pixel options are given for a 1024-px-wide panorama (the network's
-  // training resolution in px/deg at net_scale 0.5) and scale with the width,
-  // so a 2000- or 8000-px panorama gets the same angular sizes.
-  const double k = all.range.cols / 1024.0;
-  auto px = [k](double v) { return v * k; };
-  const int site_cell = std::clamp(static_cast<int>(std::lround(px(options_.site_cell_px))), 1, 64);
-  const int margin = static_cast<int>(std::lround(px(options_.margin_px)));
-  const int wrap_px = static_cast<int>(std::lround(px(options_.wrap_px)));
-  const double max_edge = px(options_.max_edge_px);
-  const double net_scale = options_.net_scale / k;
+namespace {
+
+// Pixel options are given for a 1024-px-wide panorama (the network's
+// training resolution in px/deg at net_scale 0.5) and scale with the width,
+// so a 2000- or 8000-px panorama gets the same angular sizes.
+struct WidthScaled {
+  int site_cell = 1, margin = 0, wrap_px = 0;
+  double max_edge = 0, net_scale = 0;
   CorrectionOptions correction;
-  correction.max_edge_px = max_edge;
-  correction.wrap_px = wrap_px;
-  correction.max_relative_spread = options_.max_relative_spread;
-  correction.network_picks_edge_side = options_.network_picks_edge_side;
-  correction.subpixel = options_.subpixel_sites;
-  const SparseDepth sparse = Thin(all, site_cell);
+};
+
+WidthScaled ScaleToWidth(const PanoDarsOptions& o, int cols) {
+  const double k = cols / 1024.0;
+  auto px = [k](double v) { return v * k; };
+  WidthScaled ws;
+  ws.site_cell = std::clamp(static_cast<int>(std::lround(px(o.site_cell_px))), 1, 64);
+  ws.margin = static_cast<int>(std::lround(px(o.margin_px)));
+  ws.wrap_px = static_cast<int>(std::lround(px(o.wrap_px)));
+  ws.max_edge = px(o.max_edge_px);
+  ws.net_scale = o.net_scale / k;
+  ws.correction.max_edge_px = ws.max_edge;
+  ws.correction.wrap_px = ws.wrap_px;
+  ws.correction.max_relative_spread = o.max_relative_spread;
+  ws.correction.network_picks_edge_side = o.network_picks_edge_side;
+  ws.correction.subpixel = o.subpixel_sites;
+  return ws;
+}
+
+// The network on the strip of panorama rows [rmin, rmax] (the LiDAR's) plus
+// a margin, wrapped across the seam, at the network's scale.
+struct NetworkPass {
+  Strip strip;
+  Tensor features;  // G(I)
+  Tensor head;      // H(G(I))
+};
+
+NetworkPass RunOnStrip(const Cnn& net, const cv::Mat& image_bgr, int rmin, int rmax, const WidthScaled& ws) {
+  const cv::Size size = image_bgr.size();
+  NetworkPass pass;
+  Strip& strip = pass.strip;
+  strip.r0 = std::max(0, rmin - ws.margin);
+  strip.r1 = std::min(size.height, rmax + 1 + ws.margin);
+  strip.wrap = std::min(ws.wrap_px, size.width);
+  strip.width = size.width;
+  cv::Mat crop;
+  cv::copyMakeBorder(image_bgr.rowRange(strip.r0, strip.r1), crop, 0, 0, strip.wrap, strip.wrap,
+                     cv::BORDER_WRAP | cv::BORDER_ISOLATED);
+  const int stride = net.body_stride();
+  auto net_len = [&](int n) {
+    return std::max(stride, static_cast<int>(std::lround(n * ws.net_scale / stride)) * stride);
+  };
+  cv::Mat net_in;
+  cv::resize(crop, net_in, cv::Size(net_len(crop.cols), net_len(crop.rows)), 0, 0, cv::INTER_AREA);
+  pass.features = net.Body(net.Preprocess(net_in));
+  pass.head = net.Head(pass.features);
+  strip.tx = Taps(crop.cols, pass.head.cols);
+  strip.ty = Taps(crop.rows, pass.head.rows);
+  strip.out_cols = pass.head.cols;
+  return pass;
+}
+
+// Stage 2's loss terms. Hold-out split (seeded): every k-th of a shuffled
+// order is scored, the rest (a bounded subset) is used for the correction
+// inside the loss. A held-out return's corrected depth reads only the
+// offsets at the three vertices of its triangle, so the loss needs the
+// network at those vertices and at the held-out returns, nothing else.
+struct LossTerms {
+  struct Scored {
+    size_t sample;
+    std::array<int, 3> vertex;  // into `active`
+    std::array<float, 3> weight;
+  };
+  std::vector<size_t> active;  // returns whose offsets the scored ones read
+  std::vector<Scored> scored;  // held-out returns inside a triangle
+};
+
+LossTerms BuildLossTerms(const SparseDepth& sparse, const PanoDarsOptions& o, const WidthScaled& ws, int rmin,
+                         int rmax) {
+  const size_t n = sparse.samples.size();
+  std::vector<size_t> order(n);
+  std::iota(order.begin(), order.end(), size_t{0});
+  std::mt19937_64 rng(o.seed);
+  std::shuffle(order.begin(), order.end(), rng);
+  std::vector<size_t> held, used;
+  for (size_t k = 0; k < n; ++k) {
+    if (k % o.holdout_every == 0) {
+      if (held.size() < static_cast<size_t>(o.pso_max_holdout)) held.push_back(order[k]);
+    } else if (used.size() < static_cast<size_t>(o.pso_max_sites)) {
+      used.push_back(order[k]);
+    }
+  }
+  const bool sub = o.subpixel_sites;
+  std::vector<cv::Point2f> used_px;
+  for (size_t i : used) used_px.push_back(SitePoint(sparse.samples[i], sub));
+  const cv::Size size = sparse.range.size();
+  const WrappedDelaunay q(used_px, size.width, size.height, rmin, rmax, ws.wrap_px, ws.max_edge);
+  LossTerms t;
+  std::vector<int> slot(used.size(), -1);
+  for (size_t i : held) {
+    const cv::Point2f p = SitePoint(sparse.samples[i], sub);
+    const Barycentric b = sub ? q.AtPoint(p.x, p.y) : q.At(sparse.samples[i].col, sparse.samples[i].row);
+    if (!b.valid()) continue;
+    LossTerms::Scored sc{i, {}, b.weight};
+    for (int k = 0; k < 3; ++k) {
+      const int u = q.Source(b.site[k]);
+      if (slot[u] < 0) {
+        slot[u] = static_cast<int>(t.active.size());
+        t.active.push_back(used[u]);
+      }
+      sc.vertex[k] = slot[u];
+    }
+    t.scored.push_back(sc);
+  }
+  return t;
+}
+
+// Stage 2: PSO over channel-wise scales and biases of G(I), minimising the
+// held-out returns' error after correction; returns the network depth with
+// the best modulation.
+cv::Mat SearchModulation(const Cnn& net, const NetworkPass& pass, const SparseDepth& sparse,
+                         const PanoDarsOptions& o, const WidthScaled& ws, int rmin, int rmax,
+                         PanoDarsTimings* timings) {
+  const Strip& strip = pass.strip;
+  const Tensor& features = pass.features;
+  const bool sub = o.subpixel_sites;
+  const LossTerms terms = BuildLossTerms(sparse, o, ws, rmin, rmax);
+  cv::Mat need(pass.head.rows, pass.head.cols, CV_8U, cv::Scalar(0));
+  auto mark = [&](size_t i) {
+    const DepthSample& s = sparse.samples[i];
+    if (sub)
+      strip.MarkTapsAt(SitePoint(s, true), &need);
+    else
+      strip.MarkTaps(s.row, s.col, &need);
+  };
+  auto net_at = [&](const Tensor& out, size_t i) {
+    const DepthSample& s = sparse.samples[i];
+    return sub ? strip.SampleAt(out, SitePoint(s, true)) : strip.Sample(out, s.row, s.col);
+  };
+  for (size_t i : terms.active) mark(i);
+  for (const LossTerms::Scored& sc : terms.scored) mark(sc.sample);
+  const HeadPlan plan = net.PlanHead(features.rows, features.cols, need);
+  // Biases are searched in units of each channel's spread so one box fits all.
+  const int c = features.channels;
+  Eigen::VectorXf sigma(c);
+  for (int k = 0; k < c; ++k) {
+    const Eigen::ArrayXf row = features.data.row(k).array();
+    sigma(k) = std::max(1e-3f, std::sqrt((row - row.mean()).square().mean()));
+  }
+  // Pure (no shared state): PSO evaluates a sweep's particles in parallel.
+  auto loss = [&](const Eigen::VectorXd& x) {
+    if (terms.scored.empty()) return 0.0;
+    const Tensor out = net.HeadMasked(Modulate(features, x, sigma), plan);
+    std::vector<float> offset(terms.active.size());
+    for (size_t k = 0; k < terms.active.size(); ++k)
+      offset[k] = sparse.samples[terms.active[k]].range_m - net_at(out, terms.active[k]);
+    double sum = 0;
+    for (const LossTerms::Scored& sc : terms.scored) {
+      const DepthSample& s = sparse.samples[sc.sample];
+      float corrected = net_at(out, sc.sample);
+      for (int k = 0; k < 3; ++k) corrected += sc.weight[k] * offset[sc.vertex[k]];
+      sum += std::abs(corrected - s.range_m);
+    }
+    return sum / static_cast<double>(terms.scored.size());
+  };
+  timings->pso_loss_initial = loss(Eigen::VectorXd::Zero(2 * c));
+  const PsoResult best = MinimizePso(loss, 2 * c, o.pso, /*parallel=*/true);
+  timings->pso_evaluations = best.evaluations + 1;
+  timings->pso_loss_final = best.best_cost;
+  return StripDepth(strip, net.Head(Modulate(features, best.best_x, sigma)), sparse.range.size());
+}
+
+}  // namespace
+
+PanoDarsResult PanoDarsDensifier::Run(const cv::Mat& image_bgr, const SparseDepth& all,
+                                      bool intermediates) const {
+  const auto t0 = Clock::now();
+  const WidthScaled ws = ScaleToWidth(options_, all.range.cols);
+  const SparseDepth sparse = Thin(all, ws.site_cell);
   const cv::Size size = sparse.range.size();
   HDPV_CHECK(image_bgr.type() == CV_8UC3 && image_bgr.size() == size,
              "PanoDARS needs the BGR panorama of the sparse depth's size, got " << image_bgr.size());
@@ -311,133 +472,28 @@ PanoDarsResult PanoDarsDensifier::Run(const cv::Mat& image_bgr, const SparseDept
   if (intermediates || options_.stages == 1) res.stage1 = res.depth.range.clone();  // else empty (see Run)
   if (sparse.samples.size() < 3) return res;
 
-  // --- the network on the strip around the LiDAR rows
-  int rmin = size.height, rmax = -1;
+  int rmin = size.height, rmax = -1;  // the LiDAR rows
   for (const DepthSample& s : sparse.samples) {
     rmin = std::min(rmin, s.row);
     rmax = std::max(rmax, s.row);
   }
-  Strip strip;
-  strip.r0 = std::max(0, rmin - margin);
-  strip.r1 = std::min(size.height, rmax + 1 + margin);
-  strip.wrap = std::min(wrap_px, size.width);
-  strip.width = size.width;
-  cv::Mat crop;
-  cv::copyMakeBorder(image_bgr.rowRange(strip.r0, strip.r1), crop, 0, 0, strip.wrap, strip.wrap,
-                     cv::BORDER_WRAP | cv::BORDER_ISOLATED);
-  const int stride = net_.body_stride();
-  auto net_len = [&](int n) {
-    return std::max(stride, static_cast<int>(std::lround(n * net_scale / stride)) * stride);
-  };
-  cv::Mat net_in;
-  cv::resize(crop, net_in, cv::Size(net_len(crop.cols), net_len(crop.rows)), 0, 0, cv::INTER_AREA);
-  const Tensor features = net_.Body(net_.Preprocess(net_in));
-  const Tensor head = net_.Head(features);
-  strip.tx = Taps(crop.cols, head.cols);
-  strip.ty = Taps(crop.rows, head.rows);
-  strip.out_cols = head.cols;
-  res.network = StripDepth(strip, head, size);
+  const NetworkPass pass = RunOnStrip(net_, image_bgr, rmin, rmax, ws);
+  res.network = StripDepth(pass.strip, pass.head, size);
   const auto t1 = Clock::now();
   res.timings.network_ms = Ms(t0, t1);
 
   cv::Mat or_mask;
   if (options_.stages == 1 || intermediates) {
-    res.stage1 = CorrectWithDelaunay(res.network, sparse, correction, &or_mask);
+    res.stage1 = CorrectWithDelaunay(res.network, sparse, ws.correction, &or_mask);
   }  // else stage 2 replaces it; computing it would cost a Delaunay correction
   const auto t2 = Clock::now();
   res.timings.stage1_ms = Ms(t1, t2);
   cv::Mat final_depth = res.stage1, final_network = res.network;
-
   if (options_.stages == 2) {
-    // Hold-out split (seeded): every k-th of a shuffled order is scored, the
-    // rest (a bounded subset) is used for the correction inside the loss.
-    const size_t n = sparse.samples.size();
-    std::vector<size_t> order(n);
-    std::iota(order.begin(), order.end(), size_t{0});
-    std::mt19937_64 rng(options_.seed);
-    std::shuffle(order.begin(), order.end(), rng);
-    std::vector<size_t> held, used;
-    for (size_t k = 0; k < n; ++k) {
-      if (k % options_.holdout_every == 0) {
-        if (held.size() < static_cast<size_t>(options_.pso_max_holdout)) held.push_back(order[k]);
-      } else if (used.size() < static_cast<size_t>(options_.pso_max_sites)) {
-        used.push_back(order[k]);
-      }
-    }
-    const bool sub = options_.subpixel_sites;
-    std::vector<cv::Point2f> used_px;
-    for (size_t i : used) used_px.push_back(SitePoint(sparse.samples[i], sub));
-    const WrappedDelaunay q(used_px, size.width, size.height, rmin, rmax, wrap_px, max_edge);
-    // A held-out return's corrected depth reads only the offsets at the three
-    // vertices of its triangle, so the loss needs the network at those
-    // vertices and at the held-out returns, nothing else.
-    struct Scored {
-      size_t sample;
-      std::array<int, 3> vertex;  // into `active`
-      std::array<float, 3> weight;
-    };
-    std::vector<size_t> active;
-    std::vector<int> slot(used.size(), -1);
-    std::vector<Scored> scored;
-    for (size_t i : held) {
-      const cv::Point2f p = SitePoint(sparse.samples[i], sub);
-      const Barycentric b = sub ? q.AtPoint(p.x, p.y) : q.At(sparse.samples[i].col, sparse.samples[i].row);
-      if (!b.valid()) continue;
-      Scored sc{i, {}, b.weight};
-      for (int k = 0; k < 3; ++k) {
-        const int u = q.Source(b.site[k]);
-        if (slot[u] < 0) {
-          slot[u] = static_cast<int>(active.size());
-          active.push_back(used[u]);
-        }
-        sc.vertex[k] = slot[u];
-      }
-      scored.push_back(sc);
-    }
-    cv::Mat need(head.rows, head.cols, CV_8U, cv::Scalar(0));
-    auto mark = [&](size_t i) {
-      const DepthSample& s = sparse.samples[i];
-      if (sub) strip.MarkTapsAt(SitePoint(s, true), &need);
-      else strip.MarkTaps(s.row, s.col, &need);
-    };
-    auto net_at = [&](const Tensor& out, size_t i) {
-      const DepthSample& s = sparse.samples[i];
-      return sub ? strip.SampleAt(out, SitePoint(s, true)) : strip.Sample(out, s.row, s.col);
-    };
-    for (size_t i : active) mark(i);
-    for (const Scored& sc : scored) mark(sc.sample);
-    const HeadPlan plan = net_.PlanHead(features.rows, features.cols, need);
-    // Biases are searched in units of each channel's spread so one box fits all.
-    const int c = features.channels;
-    Eigen::VectorXf sigma(c);
-    for (int k = 0; k < c; ++k) {
-      const Eigen::ArrayXf row = features.data.row(k).array();
-      sigma(k) = std::max(1e-3f, std::sqrt((row - row.mean()).square().mean()));
-    }
-    // Pure (no shared state): PSO evaluates a sweep's particles in parallel.
-    auto loss = [&](const Eigen::VectorXd& x) {
-      if (scored.empty()) return 0.0;
-      const Tensor out = net_.HeadMasked(Modulate(features, x, sigma), plan);
-      std::vector<float> offset(active.size());
-      for (size_t k = 0; k < active.size(); ++k)
-        offset[k] = sparse.samples[active[k]].range_m - net_at(out, active[k]);
-      double sum = 0;
-      for (const Scored& sc : scored) {
-        const DepthSample& s = sparse.samples[sc.sample];
-        float corrected = net_at(out, sc.sample);
-        for (int k = 0; k < 3; ++k) corrected += sc.weight[k] * offset[sc.vertex[k]];
-        sum += std::abs(corrected - s.range_m);
-      }
-      return sum / static_cast<double>(scored.size());
-    };
-    res.timings.pso_loss_initial = loss(Eigen::VectorXd::Zero(2 * c));
-    const PsoResult best = MinimizePso(loss, 2 * c, options_.pso, /*parallel=*/true);
-    res.timings.pso_evaluations = best.evaluations + 1;
-    res.timings.pso_loss_final = best.best_cost;
-    final_network = StripDepth(strip, net_.Head(Modulate(features, best.best_x, sigma)), size);
+    final_network = SearchModulation(net_, pass, sparse, options_, ws, rmin, rmax, &res.timings);
     const auto t3 = Clock::now();
     res.timings.stage2_ms = Ms(t2, t3);
-    res.stage2 = CorrectWithDelaunay(final_network, sparse, correction, &or_mask);
+    res.stage2 = CorrectWithDelaunay(final_network, sparse, ws.correction, &or_mask);
     final_depth = res.stage2;
     // Stage 1 is the correction that makes the output; the preview of the
     // unmodified network's correction (intermediates) is in total_ms only.
