@@ -3,25 +3,40 @@
 #include <spdlog/sinks/basic_file_sink.h>
 #include <spdlog/sinks/stdout_color_sinks.h>
 
+#include <algorithm>
 #include <vector>
 
 #include "hdpv/core/error.h"
 
 namespace hdpv::core {
 
-void SetupLogging(const LoggingOptions& options) {
-  const auto level = spdlog::level::from_str(options.level);
-  if (level == spdlog::level::off && options.level != "off") {
-    throw InputError("log level '" + options.level + "' unknown; valid: trace, debug, info, warn, error, off");
+namespace {
+
+spdlog::level::level_enum ParseLevel(const std::string& name) {
+  const auto level = spdlog::level::from_str(name);
+  if (level == spdlog::level::off && name != "off") {
+    throw InputError("log level '" + name + "' unknown; valid: trace, debug, info, warn, error, off");
   }
+  return level;
+}
+
+}  // namespace
+
+void SetupLogging(const LoggingOptions& options) {
+  const auto level = ParseLevel(options.level);
+  const auto console_level = options.console_level.empty() ? level : ParseLevel(options.console_level);
   std::vector<spdlog::sink_ptr> sinks;
-  if (options.console) sinks.push_back(std::make_shared<spdlog::sinks::stderr_color_sink_mt>());
+  if (options.console) {
+    sinks.push_back(std::make_shared<spdlog::sinks::stderr_color_sink_mt>());
+    sinks.back()->set_level(std::max(level, console_level));
+  }
   if (!options.file.empty()) {
     try {
       sinks.push_back(std::make_shared<spdlog::sinks::basic_file_sink_mt>(options.file, true));
     } catch (const spdlog::spdlog_ex& e) {
       throw InputError(options.file + ": cannot open log file: " + e.what());
     }
+    sinks.back()->set_level(level);
   }
   auto logger = std::make_shared<spdlog::logger>("hdpv", sinks.begin(), sinks.end());
   logger->set_level(level);

@@ -2,6 +2,8 @@
 
 #include <unistd.h>
 
+#include <algorithm>
+
 namespace hdpv::core {
 
 Progress::Progress(std::string label, size_t total, bool enabled)
@@ -19,16 +21,24 @@ Progress::~Progress() {
 void Progress::Update(size_t done, const std::string& extra) {
   if (!enabled_) return;
   const auto now = std::chrono::steady_clock::now();
-  const auto min_gap = tty_ ? std::chrono::milliseconds(200) : std::chrono::milliseconds(5000);
-  if (now - last_ < min_gap && done != total_) return;
+  if (tty_) {
+    if (now - last_ < std::chrono::milliseconds(200) && done != total_) return;
+  } else {
+    const long tenth = total_ > 0 ? static_cast<long>(10 * std::min(done, total_) / total_) : last_tenth_;
+    const auto gap = total_ > 0 ? std::chrono::seconds(60) : std::chrono::seconds(30);
+    if (tenth == last_tenth_ && now - last_ < gap) return;
+    last_tenth_ = tenth;
+  }
   last_ = now;
   const double s = std::chrono::duration<double>(now - start_).count();
   if (total_ > 0) {
-    std::fprintf(stderr, "%s%s %zu/%zu (%.0f%%) %.1fs %s%s", tty_ ? "\r" : "", label_.c_str(), done,
-                 total_, 100.0 * done / total_, s, extra.c_str(), tty_ ? "\033[K" : "\n");
+    char eta[32] = "";
+    if (done > 0 && done < total_) std::snprintf(eta, sizeof(eta), " ETA %.0fs", s * (total_ - done) / done);
+    std::fprintf(stderr, "%s%s %zu/%zu (%.0f%%) %.1fs%s %s%s", tty_ ? "\r" : "", label_.c_str(), done, total_,
+                 100.0 * done / total_, s, eta, extra.c_str(), tty_ ? "\033[K" : "\n");
   } else {
-    std::fprintf(stderr, "%s%s %zu %.1fs %s%s", tty_ ? "\r" : "", label_.c_str(), done, s,
-                 extra.c_str(), tty_ ? "\033[K" : "\n");
+    std::fprintf(stderr, "%s%s %zu %.1fs %s%s", tty_ ? "\r" : "", label_.c_str(), done, s, extra.c_str(),
+                 tty_ ? "\033[K" : "\n");
   }
   std::fflush(stderr);
 }

@@ -1,6 +1,7 @@
 #include "hdpv/pipeline/options.h"
 
 #include <filesystem>
+#include <utility>
 
 namespace hdpv::pipeline {
 using core::CheckSection;
@@ -27,9 +28,11 @@ void MappingStageOptions::Check() const {
 }
 
 void SlamOptions::Check() const {
-  core::CheckOption(log_level == "trace" || log_level == "debug" || log_level == "info" || log_level == "warn" ||
-                        log_level == "error",
-                    "log_level", "must be one of trace, debug, info, warn, error");
+  for (const auto& [key, value] : {std::pair<const char*, const std::string&>{"log_level", log_level},
+                                   {"console_log_level", console_log_level}}) {
+    core::CheckOption(value == "trace" || value == "debug" || value == "info" || value == "warn" || value == "error",
+                      key, "must be one of trace, debug, info, warn, error");
+  }
   CheckSection("dataset", dataset);
   CheckSection("depth", depth);
   CheckSection("features", features);

@@ -126,7 +126,7 @@ void TrackSequence(const io::YutoDataset& dataset, bool show_progress, const cor
     const SlamStats& st = slam->stats();
     std::ostringstream extra;
     extra << std::fixed << std::setprecision(1) << "kf " << slam->map().NumKeyframes() << " pts "
-          << slam->map().NumLandmarks() << " lost " << st.frames_lost << " fps "
+          << slam->map().NumLandmarks() << " lost " << st.frames_lost << " loops " << st.loops_closed << " fps "
           << (i + 1) / std::max(1e-9, wall.ElapsedMs() / 1000.0);
     progress.Update(i + 1, extra.str());
   }
@@ -322,6 +322,7 @@ RunSummary RunSlam(const RunRequest& request) {
   RunOutput out(request.output_dir, request.overwrite);
   core::LoggingOptions log;
   log.level = options.log_level;
+  log.console_level = options.console_log_level;
   log.file = out.File("run.log").string();
   core::SetupLogging(log);
   const std::string config_yaml = core::WriteOptions(options);
@@ -383,7 +384,7 @@ RunSummary RunSlam(const RunRequest& request) {
                 summary.frames, st.frames_lost, summary.keyframes, summary.map_points, summary.wall_s,
                 summary.fps);
   core::FlushLogging();
-  core::SetupLogging(core::LoggingOptions{options.log_level, "", true});  // release run.log before the rename
+  core::SetupLogging(core::LoggingOptions{options.log_level, "", true, options.console_log_level});  // release run.log before the rename
   out.Commit();
   return summary;
 }

@@ -16,20 +16,24 @@ namespace {
 TEST(Progress, NonTtyWithTotal) {
   ::testing::internal::CaptureStderr();
   {
-    Progress p("frames", 10);
-    for (size_t i = 0; i <= 10; ++i) p.Update(i, "fps 1.0");
+    Progress p("frames", 1000);
+    for (size_t i = 0; i <= 1000; ++i) p.Update(i, "fps 1.0");
     p.Finish("ok");
   }
   const std::string out = ::testing::internal::GetCapturedStderr();
   // Non-tty: no carriage returns or escape codes, whole lines only.
   EXPECT_EQ(out.find('\r'), std::string::npos) << out;
   EXPECT_EQ(out.find('\033'), std::string::npos) << out;
-  EXPECT_NE(out.find("frames 0/10 (0%)"), std::string::npos) << out;
-  EXPECT_NE(out.find("frames 10/10 (100%)"), std::string::npos) << out;
+  EXPECT_NE(out.find("frames 0/1000 (0%)"), std::string::npos) << out;
+  EXPECT_NE(out.find("frames 100/1000 (10%)"), std::string::npos) << out;
+  EXPECT_EQ(out.find("frames 101/1000"), std::string::npos) << out;
+  EXPECT_NE(out.find("frames 500/1000 (50%)"), std::string::npos) << out;
+  EXPECT_NE(out.find(" ETA "), std::string::npos) << out;
+  EXPECT_NE(out.find("frames 1000/1000 (100%)"), std::string::npos) << out;
   EXPECT_NE(out.find("frames done in"), std::string::npos) << out;
   EXPECT_NE(out.find("ok"), std::string::npos) << out;
-  // Rate limited: first line, the final count and the finish line, not 11 lines.
-  EXPECT_EQ(std::count(out.begin(), out.end(), '\n'), 3) << out;
+  // One line per tenth (0 %, 10 %, ..., 100 %) and the finish line, not 1001.
+  EXPECT_EQ(std::count(out.begin(), out.end(), '\n'), 12) << out;
   EXPECT_EQ(out.back(), '\n');
 }
 
@@ -80,6 +84,26 @@ TEST(Logging, LevelsAndFile) {
   EXPECT_NE(text.find("visible 42"), std::string::npos) << text;
   EXPECT_EQ(text.find("below the level"), std::string::npos) << text;
   SetupLogging(LoggingOptions{"off", "", false});
+  std::remove(file.c_str());
+}
+
+// The file keeps info lines, stderr only warnings and above.
+TEST(Logging, ConsoleStricterThanFile) {
+  EXPECT_THROW(SetupLogging(LoggingOptions{"info", "", true, "loud"}), InputError);
+  const std::string file = ::testing::TempDir() + "hdpv_logging_console_test.log";
+  ::testing::internal::CaptureStderr();
+  SetupLogging(LoggingOptions{"info", file, true, "warn"});
+  HDPV_LOG_INFO("per-loop line {}", 7);
+  HDPV_LOG_WARN("tracking lost {}", 8);
+  FlushLogging();
+  const std::string console = ::testing::internal::GetCapturedStderr();
+  SetupLogging(LoggingOptions{"off", "", false});
+  std::ifstream in(file);
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_NE(text.find("per-loop line 7"), std::string::npos) << text;
+  EXPECT_NE(text.find("tracking lost 8"), std::string::npos) << text;
+  EXPECT_EQ(console.find("per-loop line"), std::string::npos) << console;
+  EXPECT_NE(console.find("tracking lost 8"), std::string::npos) << console;
   std::remove(file.c_str());
 }
 

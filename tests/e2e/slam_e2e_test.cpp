@@ -70,7 +70,18 @@ std::string Slam(const fs::path& out, const std::string& extra = "", const fs::p
 TEST(SlamE2E, AccuracyWithinRegressionThresholds) {
   ASSERT_FALSE(Sequence().empty()) << "hdpv_sim failed";
   const fs::path out = kWork / "run_default";
-  ASSERT_EQ(RunCmd(Slam(out)), 0);
+  // As a user runs it: progress on, the console captured.
+  std::string cmd = Slam(out);
+  cmd.replace(cmd.find(" --quiet "), 9, " ");
+  const fs::path console = kWork / "run_default_console.txt";
+  ASSERT_EQ(RunCmd(cmd + " >" + console.string() + " 2>&1"), 0);
+  // Quiet console: progress by tenths, warnings, the summary (<= 30 lines a
+  // km is the target; this is 130 m). Per-loop lines go to run.log only.
+  const std::string text = Read(console);
+  EXPECT_LE(std::count(text.begin(), text.end(), '\n'), 20) << text;
+  EXPECT_EQ(text.find("loop rejected"), std::string::npos) << text;
+  EXPECT_NE(text.find("ETA"), std::string::npos) << text;
+  EXPECT_NE(Read(out / "run.log").find("loop rejected"), std::string::npos);
   for (const char* f : {"trajectory_tum.txt", "keyframes_tum.txt", "map.ply", "config_effective.yaml", "run.log",
                         "metrics.json", "report.html", "lost_frames.txt"}) {
     EXPECT_TRUE(fs::exists(out / f)) << f;

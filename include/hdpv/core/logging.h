@@ -11,6 +11,10 @@ struct LoggingOptions {
   std::string level = "info";  // trace|debug|info|warn|error|off
   std::string file;            // also log to this file when not empty
   bool console = true;         // log to stderr
+  // Stricter level for stderr than for the file (empty: `level`): a long run
+  // keeps its per-frame and per-loop lines in the file and the console
+  // readable.
+  std::string console_level;
 };
 
 // Installs the default logger. Throws InputError on an unknown level or an

@@ -1,6 +1,8 @@
 #pragma once
-// A progress line for long runs: rewritten in place on a terminal, one line
-// every few seconds otherwise (so CI logs stay short).
+// A progress line for long runs with the time left: rewritten in place on a
+// terminal; otherwise (a log file, CI) one line per tenth of the total, or
+// per minute when a tenth takes longer, so a log stays a dozen lines long
+// whatever the run's length.
 #include <chrono>
 #include <cstdio>
 #include <string>
@@ -23,6 +25,7 @@ class Progress {
   bool tty_;
   bool finished_ = false;
   std::chrono::steady_clock::time_point start_, last_;
+  long last_tenth_ = -1;  // non-terminal: the tenth of the total last printed
 };
 
 // Wall-clock stopwatch in milliseconds.

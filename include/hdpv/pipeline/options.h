@@ -126,12 +126,15 @@ struct SlamOptions {
   loop::LoopClosingOptions loop_closing;
   eval::EvalOptions evaluation;
   OutputOptions output;
-  std::string log_level = "info";
+  std::string log_level = "info";          // run.log
+  std::string console_log_level = "warn";  // stderr (a stricter one of the two applies)
 
   template <class V>
   void VisitFields(V& v) {
     v.Field("seed", seed, "seed of every random number generator");
-    v.Field("log_level", log_level, "trace, debug, info, warn, error");
+    v.Field("log_level", log_level, "run.log: trace, debug, info, warn, error");
+    v.Field("console_log_level", console_log_level,
+            "stderr, besides the progress line: trace, debug, info, warn, error (hdpv_slam --verbose: trace)");
     v.Section("dataset", dataset);
     v.Section("depth", depth);
     v.Section("features", features);
