@@ -54,6 +54,12 @@ endforeach()
 
 add_subdirectory(apps)
 
+# `cmake --install build --prefix P`: the tools in P/bin, their data in
+# P/share/hdpv, where core::DataDir() finds it from P/bin/..
+install(DIRECTORY data/models data/vocab data/calib data/textures DESTINATION share/hdpv)
+install(PROGRAMS tools/ablation.py DESTINATION bin RENAME hdpv_ablation)
+install(DIRECTORY config/ DESTINATION share/hdpv/config FILES_MATCHING PATTERN "*.yaml")
+
 if(HDPV_BUILD_TESTS)
   foreach(layer IN LISTS HDPV_LAYERS)
     if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/tests/${layer}/CMakeLists.txt)

@@ -526,7 +526,7 @@ int main(int argc, char** argv) {
   hdpv::core::KeepFreedMemory();
   DepthToolArgs args;
   if (const std::optional<int> exit_code = ParseArgs(argc, argv, &args)) return *exit_code;
-  core::SetupLogging({"warn", "", true});
+  core::SetupLogging({"warn", "", true, ""});
   try {
     ApplySetOverrides(&args);
     args.pd.Check();

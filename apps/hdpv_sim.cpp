@@ -52,7 +52,7 @@ int main(int argc, char** argv) {
   } catch (const CLI::ParseError& e) {
     return app.exit(e) == 0 ? 0 : 2;
   }
-  hdpv::core::SetupLogging({quiet ? "warn" : "info", "", true});
+  hdpv::core::SetupLogging({quiet ? "warn" : "info", "", true, ""});
   if (!overlay_seq.empty()) {
     try {
       const cv::Mat img = hdpv::sim::LidarOverlay(overlay_seq, overlay_frame);

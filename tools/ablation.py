@@ -41,7 +41,10 @@ def parse_args(argv):
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="extra hdpv_slam --set for every run (repeatable)")
     p.add_argument("-j", "--jobs", type=int, default=1, help="parallel runs (default: 1)")
-    p.add_argument("--bin", default=os.path.join(ROOT, "build", "bin"), help="folder with hdpv_slam")
+    here = os.path.dirname(os.path.abspath(__file__))
+    # Installed (P/bin/hdpv_ablation beside hdpv_slam) or in the source tree.
+    default_bin = here if os.path.exists(os.path.join(here, "hdpv_slam")) else os.path.join(ROOT, "build", "bin")
+    p.add_argument("--bin", default=default_bin, help="folder with hdpv_slam (default: %(default)s)")
     p.add_argument("--print-jobs", action="store_true", help="print one command per job and exit")
     p.add_argument("--run-job", type=int, metavar="INDEX", help="run only job INDEX (0-based) and exit")
     p.add_argument("--collect-only", action="store_true", help="only collect finished runs")

@@ -5,4 +5,3 @@ endif()
 hdpv_add_library(depth
   SOURCES ${HDPV_DEPTH_SOURCES}
   PUBLIC_DEPS hdpv::io)
-target_compile_definitions(hdpv_depth PRIVATE HDPV_REPO_DIR="${PROJECT_SOURCE_DIR}")

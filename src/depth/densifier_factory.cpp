@@ -23,12 +23,6 @@ std::unique_ptr<Densifier> MakeDensifier(const DensifierOptions& options) {
   if (options.method == "interp") return std::make_unique<InterpolationDensifier>(options.interp);
   if (options.method == "panodars") {
     PanoDarsOptions o = options.panodars;
-    // A relative model path that does not exist from the working directory is
-    // taken from the source tree, so hdpv_slam runs from any folder.
-    if (std::filesystem::path(o.model).is_relative() && !std::filesystem::exists(o.model)) {
-      const std::filesystem::path in_repo = std::filesystem::path(HDPV_REPO_DIR) / o.model;
-      if (std::filesystem::exists(in_repo)) o.model = in_repo.string();
-    }
     return std::make_unique<PanoDarsDensifier>(o);
   }
   throw core::OptionError("method", "no factory for densifier '" + options.method + "'");

@@ -10,6 +10,7 @@
 #include <opencv2/imgproc.hpp>
 #include <random>
 
+#include "hdpv/core/data_dir.h"
 #include "hdpv/core/error.h"
 #include "hdpv/depth/delaunay.h"
 #include "hdpv/depth/depth_accuracy.h"
@@ -270,7 +271,8 @@ cv::Mat CorrectWithDelaunay(const cv::Mat& network_range, const SparseDepth& spa
 
 PanoDarsDensifier::PanoDarsDensifier(const Options& options) : options_(options) {
   options_.Check();
-  net_ = Cnn::Load(options_.model);
+  // Relative names resolve against the data folder too (core/data_dir.h).
+  net_ = Cnn::Load(core::ResolveDataPath(options_.model).string());
 }
 
 PanoDarsDensifier::PanoDarsDensifier(const Options& options, Cnn net)

@@ -96,9 +96,10 @@ void WriteTumTrajectory(const fs::path& path, const Trajectory& trajectory) {
       const Eigen::Quaterniond q = p.world_from_cam.rotation.normalized();
       const Eigen::Vector3d& t = p.world_from_cam.translation;
       os << FormatDouble("%.9f", p.t);
-      for (double x : {t.x(), t.y(), t.z(), q.x(), q.y(), q.z(), q.w()}) {
-        os << ' ' << FormatDouble("%.9g", x);
-      }
+      // 9 significant digits keep 0.1 mm below 100 km; UTM coordinates
+      // (northings of millions of metres) get 4 decimals instead.
+      for (double x : {t.x(), t.y(), t.z()}) os << ' ' << FormatDouble(std::abs(x) < 1e5 ? "%.9g" : "%.4f", x);
+      for (double x : {q.x(), q.y(), q.z(), q.w()}) os << ' ' << FormatDouble("%.9g", x);
       os << '\n';
     }
   });

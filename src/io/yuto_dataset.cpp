@@ -206,6 +206,18 @@ const std::vector<GroundTruthRow>& YutoDataset::rows() const { return impl_->row
 Eigen::Vector3d YutoDataset::origin_enh() const { return impl_->origin; }
 fs::path YutoDataset::ground_truth_path() const { return impl_->gt_file; }
 
+size_t YutoDataset::NumScans() const { return impl_->scan_paths.size(); }
+
+std::int64_t YutoDataset::scan_timestamp_ns(size_t k) const {
+  HDPV_CHECK(k < NumScans(), "scan " << k << " of " << NumScans());
+  return impl_->scan_times[k];
+}
+
+fs::path YutoDataset::scan_path(size_t k) const {
+  HDPV_CHECK(k < NumScans(), "scan " << k << " of " << NumScans());
+  return impl_->scan_paths[k];
+}
+
 fs::path YutoDataset::image_path(size_t i) const {
   HDPV_CHECK(i < size(), "frame " << i << " of " << size());
   return impl_->images / (impl_->rows[i].stem + ".jpg");

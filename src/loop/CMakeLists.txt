@@ -8,6 +8,3 @@ hdpv_add_library(loop
   SOURCES ${HDPV_LOOP_SOURCES}
   PUBLIC_DEPS hdpv::tracking hdpv::mapping hdpv::optim ${OpenCV_LIBS})
 target_include_directories(hdpv_loop SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
-# The committed vocabulary (data/vocab/) is found through this; a config may
-# name another file with loop_closing.vocabulary.
-target_compile_definitions(hdpv_loop PRIVATE HDPV_DATA_DIR="${PROJECT_SOURCE_DIR}/data")

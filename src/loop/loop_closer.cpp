@@ -8,13 +8,11 @@
 #include <limits>
 #include <unordered_set>
 
+#include "hdpv/core/data_dir.h"
 #include "hdpv/core/error.h"
 #include "hdpv/geometry/rigid3.h"
 #include "hdpv/tracking/projection_matcher.h"
 
-#ifndef HDPV_DATA_DIR
-#define HDPV_DATA_DIR "data"
-#endif
 
 namespace hdpv::loop {
 namespace {
@@ -26,7 +24,7 @@ double Seconds(std::chrono::steady_clock::time_point t0) {
 }  // namespace
 
 std::filesystem::path DefaultVocabularyPath() {
-  return std::filesystem::path(HDPV_DATA_DIR) / "vocab" / "orb_k10_l4.voc";
+  return core::DataDir() / "vocab" / "orb_k10_l4.voc";
 }
 
 void LoopEssentialGraphOptions::Check() const {

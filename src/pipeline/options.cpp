@@ -42,6 +42,7 @@ void SlamOptions::Check() const {
   CheckSection("loop_closing", loop_closing);
   CheckSection("evaluation", evaluation);
   CheckSection("output", output);
+  CheckSection("lidar_map", lidar_map);
 }
 
 SlamOptions LoadSlamOptions(const std::string& path, const std::vector<std::string>& overrides) {

@@ -12,10 +12,12 @@
 #include "hdpv/core/fs.h"
 #include "hdpv/core/logging.h"
 #include "hdpv/core/progress.h"
+#include "hdpv/eval/cloud_distance.h"
 #include "hdpv/eval/evaluate.h"
 #include "hdpv/eval/loop_eval.h"
 #include "hdpv/io/trajectory.h"
 #include "hdpv/pipeline/ego_vehicle.h"
+#include "hdpv/pipeline/lidar_map.h"
 #include "hdpv/pipeline/report.h"
 #include "hdpv/pipeline/run_output.h"
 #include "hdpv/pipeline/slam_system.h"
@@ -30,29 +32,43 @@ std::string Num(double v, int precision = 6) {
   return s.str();
 }
 
+// A map coordinate as text: float precision (as before) in the local frame,
+// millimetres in UTM (a float keeps only ~0.5 m at a northing of 4.8e6 m).
+std::string Coordinate(double v) {
+  if (std::abs(v) < 1e5) {
+    std::ostringstream s;
+    s << static_cast<float>(v);
+    return s.str();
+  }
+  char buf[32];
+  std::snprintf(buf, sizeof(buf), "%.3f", v);
+  return buf;
+}
+
 double PeakRssMb() {
   struct rusage u {};
   getrusage(RUSAGE_SELF, &u);
   return u.ru_maxrss / 1024.0;  // Linux: kilobytes
 }
 
-void WriteMapPly(const std::filesystem::path& path, const mapping::Map& map) {
+void WriteMapPly(const std::filesystem::path& path, const mapping::Map& map,
+                 const geometry::Rigid3d& out_from_world, bool utm) {
+  const char* type = utm ? "double" : "float";
   core::WriteFileAtomically(path, [&](std::ostream& out) {
     out << "ply\nformat ascii 1.0\ncomment hdpv map points; colour = provenance: blue = LiDAR depth, "
            "orange = triangulated, green = moved by depth association\n"
-        << "element vertex " << map.NumLandmarks()
-        << "\nproperty float x\nproperty float y\nproperty float z\nproperty uchar red\nproperty uchar "
-           "green\n"
-           "property uchar blue\nproperty int observations\nend_header\n";
+        << "element vertex " << map.NumLandmarks() << "\nproperty " << type << " x\nproperty " << type
+        << " y\nproperty " << type << " z\nproperty uchar red\nproperty uchar green\n"
+        << "property uchar blue\nproperty int observations\nend_header\n";
     for (const auto& [id, lm] : map.landmarks()) {
       int r = 40, g = 110, b = 230;
       if (lm.modified_by_depth)
         r = 40, g = 190, b = 60;
       else if (lm.origin == mapping::LandmarkOrigin::kTriangulation)
         r = 240, g = 140, b = 20;
-      out << static_cast<float>(lm.p_in_world.x()) << " " << static_cast<float>(lm.p_in_world.y()) << " "
-          << static_cast<float>(lm.p_in_world.z()) << " " << r << " " << g << " " << b << " "
-          << lm.NumObservations() << "\n";
+      const Eigen::Vector3d p = utm ? Eigen::Vector3d(out_from_world * lm.p_in_world) : lm.p_in_world;
+      out << Coordinate(p.x()) << " " << Coordinate(p.y()) << " " << Coordinate(p.z()) << " " << r << " " << g
+          << " " << b << " " << lm.NumObservations() << "\n";
     }
   });
 }
@@ -68,11 +84,16 @@ void WritePng(const std::filesystem::path& path, const cv::Mat& image) {
 // The ego vehicle's pixels, found before tracking unless the user gave a
 // mask (features.mask_path) or turned the search off: set as the features'
 // mask and written as ego_mask.png.
+cv::Mat EgoUsable(const EgoVehicle& ego) {
+  cv::Mat usable;
+  cv::bitwise_not(ego.mask.vehicle, usable);
+  return usable;
+}
+
 std::optional<EgoVehicle> MaskEgoVehicle(const SlamOptions& options, const RunOutput& out, SlamSystem* slam) {
   if (!options.features.ego_mask.enabled || !options.features.mask_path.empty()) return std::nullopt;
   EgoVehicle ego = FindEgoVehicle(options.dataset, options.features.ego_mask);
-  cv::Mat usable;
-  cv::bitwise_not(ego.mask.vehicle, usable);
+  const cv::Mat usable = EgoUsable(ego);
   slam->SetFeatureMask(usable);
   WritePng(out.File("ego_mask.png"), usable);
   HDPV_LOG_INFO(
@@ -126,20 +147,47 @@ void TrackSequence(const io::YutoDataset& dataset, bool show_progress, const cor
     const SlamStats& st = slam->stats();
     std::ostringstream extra;
     extra << std::fixed << std::setprecision(1) << "kf " << slam->map().NumKeyframes() << " pts "
-          << slam->map().NumLandmarks() << " lost " << st.frames_lost << " loops " << st.loops_closed << " fps "
-          << (i + 1) / std::max(1e-9, wall.ElapsedMs() / 1000.0);
+          << slam->map().NumLandmarks() << " lost " << st.frames_lost << " loops " << st.loops_closed
+          << " fps " << (i + 1) / std::max(1e-9, wall.ElapsedMs() / 1000.0);
     progress.Update(i + 1, extra.str());
   }
   progress.Finish();
 }
 
 // trajectory_tum.txt, keyframes_tum.txt, lost_frames.txt, map.ply, loops.csv.
+// Into the output frame; the local frame is written as estimated, bit for bit.
+io::Trajectory Moved(const std::optional<geometry::Rigid3d>& out_from_world, io::Trajectory t) {
+  if (!out_from_world) return t;
+  for (io::StampedPose& p : t) p.world_from_cam = *out_from_world * p.world_from_cam;
+  return t;
+}
+
+// The frame trajectories and maps are written in (output.frame): the SLAM's
+// own world, or UTM anchored at the first tracked frame's reference pose:
+// utm_from_world = utm_from_cam(first) * world_from_cam(first)^-1.
+std::optional<geometry::Rigid3d> OutputFromWorld(const SlamOptions& options, const io::YutoDataset& dataset,
+                                                 const io::Trajectory& est) {
+  if (options.output.frame != "utm" || est.empty()) return std::nullopt;
+  const std::vector<double> stamps = dataset.Timestamps();
+  const std::vector<geometry::Rigid3d> gt = dataset.GroundTruthPoses();
+  const size_t i = static_cast<size_t>(std::lower_bound(stamps.begin(), stamps.end(), est.front().t - 1e-6) -
+                                       stamps.begin());
+  HDPV_CHECK(i < stamps.size() && std::abs(stamps[i] - est.front().t) < 1e-6,
+             "first tracked frame not among the dataset's frames");
+  const geometry::Rigid3d utm_from_cam(gt[i].rotation, gt[i].translation + dataset.origin_enh());
+  return utm_from_cam * est.front().world_from_cam.Inverse();
+}
+
 void WriteTrajectoryFiles(const RunOutput& out, const SlamOptions& options, const SlamSystem& slam,
-                          const io::Trajectory& est) {
-  io::WriteTumTrajectory(out.File("trajectory_tum.txt"), est);
+                          const io::Trajectory& est, const std::optional<geometry::Rigid3d>& out_from_world) {
+  io::WriteTumTrajectory(out.File("trajectory_tum.txt"), Moved(out_from_world, est));
+  if (options.output.write_kitti) {
+    io::WriteKittiTrajectory(out.File("trajectory_kitti.txt"), Moved(out_from_world, est),
+                             out.File("trajectory_kitti_times.txt"));
+  }
   io::Trajectory kfs;
   for (const auto& [id, kf] : slam.map().keyframes()) kfs.push_back({kf.timestamp_s, kf.WorldFromCam()});
-  io::WriteTumTrajectory(out.File("keyframes_tum.txt"), kfs);
+  io::WriteTumTrajectory(out.File("keyframes_tum.txt"), Moved(out_from_world, kfs));
   core::WriteFileAtomically(out.File("lost_frames.txt"), [&](std::ostream& o) {
     o << "# frame_index timestamp_s state (frames without a pose in trajectory_tum.txt)\n";
     for (const FrameRecord& r : slam.records()) {
@@ -149,7 +197,9 @@ void WriteTrajectoryFiles(const RunOutput& out, const SlamOptions& options, cons
       }
     }
   });
-  if (options.output.write_map) WriteMapPly(out.File("map.ply"), slam.map());
+  if (options.output.write_map)
+    WriteMapPly(out.File("map.ply"), slam.map(), out_from_world.value_or(geometry::Rigid3d()),
+                out_from_world.has_value());
   if (options.loop_closing.enabled) {
     core::WriteFileAtomically(out.File("loops.csv"), [&](std::ostream& o) {
       o << "query_frame,candidate_frame,closed,bow_score,inliers_3d,pose_inliers,pose_matches,structure_"
@@ -193,6 +243,95 @@ RunEvaluation EvaluateRun(const SlamOptions& options, const io::YutoDataset& dat
   return r;
 }
 
+// map_lidar.ply from the estimate and, with reference poses, map_lidar_gt.ply
+// and the cloud-to-cloud distance between the two.
+struct LidarMapSummary {
+  LidarMapStats est, gt;
+  std::optional<eval::CloudDistance> c2c;  // estimate (ATE-aligned) to the reference-pose map
+  double seconds = 0;
+  double mb = 0;  // map_lidar.ply's size
+};
+
+std::vector<ColouredPoint> Moved(const geometry::Sim3d& to_from_from, std::vector<ColouredPoint> points) {
+  for (ColouredPoint& q : points) q.p = to_from_from * q.p;
+  return points;
+}
+
+std::vector<Eigen::Vector3d> Positions(const std::vector<ColouredPoint>& points) {
+  std::vector<Eigen::Vector3d> p;
+  p.reserve(points.size());
+  for (const ColouredPoint& q : points) p.push_back(q.p);
+  return p;
+}
+
+std::optional<LidarMapSummary> WriteLidarMaps(const RunOutput& out, const SlamOptions& options,
+                                              const io::YutoDataset& dataset, const io::Trajectory& est,
+                                              const RunEvaluation& e,
+                                              const std::optional<geometry::Rigid3d>& out_from_world,
+                                              const cv::Mat& usable) {
+  if (!options.lidar_map.enabled || est.size() < 2) return std::nullopt;
+  core::Stopwatch sw;
+  LidarMapSummary r;
+  const bool utm = options.output.frame == "utm";
+  const std::string voxel = ", voxel " + Num(options.lidar_map.voxel_m) + " m";
+  const LidarMap map = BuildLidarMap(dataset, est, options.lidar_map, geometry::Sim3d(), usable);
+  r.est = map.stats;
+  WriteCloudPly(out.File("map_lidar.ply"),
+                Moved(geometry::Sim3d(out_from_world.value_or(geometry::Rigid3d())), map.points),
+                std::string("hdpv registered LiDAR map from the estimated trajectory, ") +
+                    (utm ? "UTM (anchored at the first reference pose)" : "SLAM world frame") + voxel);
+  r.mb = std::filesystem::file_size(out.File("map_lidar.ply")) / 1e6;
+  if (e.ev) {
+    // The reference-pose map, built in the reference's local frame, is
+    // written where the estimate's is: the SLAM world (through the ATE
+    // alignment) or UTM.
+    const LidarMap gt = BuildLidarMap(dataset, e.gt, options.lidar_map, geometry::Sim3d(), usable, false);
+    r.gt = gt.stats;
+    const geometry::Sim3d& gt_from_est = e.ev->ate.gt_from_est;
+    r.c2c = eval::CloudToCloud(Positions(Moved(gt_from_est, map.points)), Positions(gt.points));
+    const geometry::Sim3d out_from_gt =
+        utm ? geometry::Sim3d(1.0, Eigen::Quaterniond::Identity(), dataset.origin_enh())
+            : gt_from_est.Inverse();
+    WriteCloudPly(out.File("map_lidar_gt.ply"), Moved(out_from_gt, gt.points),
+                  std::string("hdpv registered LiDAR map from the reference poses, ") +
+                      (utm ? "UTM" : "SLAM world frame (through the ATE alignment)") + voxel);
+  }
+  r.seconds = sw.ElapsedMs() / 1000.0;
+  HDPV_LOG_INFO(
+      "LiDAR map: {} scans, {} returns -> {} points ({} on the vehicle, {} out of range), {:.1f} MB, "
+      "{:.1f} s{}",
+      r.est.scans_used, r.est.returns_used, r.est.points, r.est.returns_vehicle, r.est.returns_range, r.mb,
+      r.seconds,
+      r.c2c ? fmt::format("; to the reference-pose map: median {:.3f} m, 95 % {:.3f} m", r.c2c->median_m,
+                          r.c2c->p95_m)
+            : std::string());
+  return r;
+}
+
+std::string LidarMapJson(const std::optional<LidarMapSummary>& m) {
+  if (!m) return "null";
+  std::ostringstream j;
+  j << "{\"scans\": " << m->est.scans_used << ", \"scans_outside_trajectory\": " << m->est.scans_outside
+    << ", \"returns\": " << m->est.returns_used << ", \"returns_on_vehicle\": " << m->est.returns_vehicle
+    << ", \"returns_out_of_range\": " << m->est.returns_range << ", \"points\": " << m->est.points
+    << ", \"file_mb\": " << Num(m->mb, 4) << ", \"seconds\": " << Num(m->seconds, 4);
+  if (m->c2c) {
+    j << ", \"reference_points\": " << m->gt.points << ", \"c2c_median_m\": " << Num(m->c2c->median_m)
+      << ", \"c2c_p95_m\": " << Num(m->c2c->p95_m) << ", \"c2c_mean_m\": " << Num(m->c2c->mean_m)
+      << ", \"c2c_plane_median_m\": " << Num(m->c2c->plane_median_m)
+      << ", \"c2c_plane_p95_m\": " << Num(m->c2c->plane_p95_m);
+  }
+  j << "}";
+  return j.str();
+}
+
+std::string LidarMapCell(const std::optional<LidarMapSummary>& m) {
+  if (!m) return "off";
+  std::string cell = std::to_string(m->est.points) + " points";
+  if (m->c2c) cell += "; " + Num(m->c2c->median_m, 3) + " / " + Num(m->c2c->p95_m, 3);
+  return cell;
+}
+
 // What one run made, shared by metrics.json and the report.
 struct RunFacts {
   const SlamOptions& options;
@@ -202,6 +341,7 @@ struct RunFacts {
   size_t frames_tracked;
   std::vector<std::pair<std::string, double>> stage_ms;  // per frame
   double features_with_depth;                            // mean share per frame
+  std::optional<LidarMapSummary> lidar_map;
 };
 
 std::string MetricsJson(const RunFacts& f, const RunSummary& summary, const RunEvaluation& e) {
@@ -247,7 +387,7 @@ std::string MetricsJson(const RunFacts& f, const RunSummary& summary, const RunE
   for (size_t i = 0; i < f.stage_ms.size(); ++i) {
     json << (i ? ", " : "") << "\"" << f.stage_ms[i].first << "\": " << Num(f.stage_ms[i].second, 4);
   }
-  json << "}";
+  json << "},\n  \"lidar_map\": " << LidarMapJson(f.lidar_map);
   if (e.loops) json << ",\n  \"loop_evaluation\": " << eval::ToJson(*e.loops);
   if (e.ev) json << ",\n  \"evaluation\": " << eval::ToJson(*e.ev);
   json << "\n}\n";
@@ -294,6 +434,8 @@ std::string ReportHtml(const RunFacts& f, const RunSummary& summary, const RunEv
        std::to_string(st.loops_detected) + " / " + std::to_string(st.loops_closed)},
       {"true revisits closed (same / opposite / crossing direction), false closures",
        LoopEventsCell(e.loops)},
+      {"registered LiDAR map; distance to the reference-pose map, median / 95 % (m)",
+       LidarMapCell(f.lidar_map)},
       {"wall time (s), fps", Num(summary.wall_s, 4) + ", " + Num(summary.fps, 4)},
       {"peak memory (MB)", Num(PeakRssMb(), 4)}};
   rin.stage_ms = f.stage_ms;
@@ -316,6 +458,9 @@ RunSummary RunSlam(const RunRequest& request) {
   core::Stopwatch wall;
   // Everything that can fail on bad input happens before any frame is processed.
   const io::YutoDataset dataset = io::YutoDataset::Open(options.dataset);
+  if (options.output.frame == "utm" && dataset.rows().empty())
+    throw InputError("output.frame: utm needs the reference poses, and " +
+                     dataset.ground_truth_path().string() + " has none");
   if (options.depth.ground_truth_depth && !dataset.has_depth_gt())
     throw InputError("depth.ground_truth_depth: " + dataset.depth_gt_dir().string() +
                      " does not exist (only simulated sequences have depth ground truth)");
@@ -337,7 +482,8 @@ RunSummary RunSlam(const RunRequest& request) {
 
   const SlamStats& st = slam.stats();
   const io::Trajectory est = ToTrajectory(slam.Trajectory());
-  WriteTrajectoryFiles(out, options, slam, est);
+  const std::optional<geometry::Rigid3d> out_from_world = OutputFromWorld(options, dataset, est);
+  WriteTrajectoryFiles(out, options, slam, est, out_from_world);
 
   RunSummary summary;
   summary.frames = dataset.size();
@@ -368,7 +514,9 @@ RunSummary RunSlam(const RunRequest& request) {
                         {"association", st.total_ms.association / n},
                         {"mapping", st.total_ms.mapping / n},
                         {"loop", st.total_ms.loop / n}},
-                       st.sum_or_fraction / n};
+                       st.sum_or_fraction / n,
+                       WriteLidarMaps(out, options, dataset, est, evaluation, out_from_world,
+                                      ego ? EgoUsable(*ego) : cv::Mat())};
   const std::string json = MetricsJson(facts, summary, evaluation);
   core::WriteFileAtomically(out.File("metrics.json"), [&](std::ostream& o) { o << json; });
   if (evaluation.ev && options.output.write_report) {
@@ -384,7 +532,8 @@ RunSummary RunSlam(const RunRequest& request) {
                 summary.frames, st.frames_lost, summary.keyframes, summary.map_points, summary.wall_s,
                 summary.fps);
   core::FlushLogging();
-  core::SetupLogging(core::LoggingOptions{options.log_level, "", true, options.console_log_level});  // release run.log before the rename
+  core::SetupLogging(core::LoggingOptions{options.log_level, "", true,
+                                          options.console_log_level});  // release run.log before the rename
   out.Commit();
   return summary;
 }

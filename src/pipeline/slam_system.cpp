@@ -146,12 +146,18 @@ void SlamSystem::MeasureUp(const cv::Mat& image, mapping::Keyframe* kf) {
 
 bool SlamSystem::Initialise(mapping::Keyframe frame, const cv::Mat& image, FrameRecord* record) {
   const size_t with_range = std::count_if(frame.ranges.begin(), frame.ranges.end(), [](double r) { return r > 0; });
-  if (static_cast<int>(with_range) < options_.mapping.min_initial_landmarks) return false;
+  auto refuse = [&](size_t n, const char* what) {
+    HDPV_LOG_WARN("frame {}: no map started: {} {}, mapping.min_initial_landmarks is {}", record->id.value, n, what,
+                  options_.mapping.min_initial_landmarks);
+    return false;
+  };
+  if (static_cast<int>(with_range) < options_.mapping.min_initial_landmarks)
+    return refuse(with_range, "features with depth");
   const KeyframeId kf = map_.AddKeyframe(std::move(frame));
   const std::vector<LandmarkId> created = mapping::CreateLandmarksFromDepth(map_, kf, options_.mapping.points);
   if (static_cast<int>(created.size()) < options_.mapping.min_initial_landmarks) {
     map_.EraseKeyframe(kf);
-    return false;
+    return refuse(created.size(), "landmarks from depth");
   }
   MeasureUp(image, &map_.MutableKeyframe(kf));
   stats_.landmarks_from_depth += created.size();

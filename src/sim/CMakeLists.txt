@@ -5,4 +5,3 @@ endif()
 hdpv_add_library(sim
   SOURCES ${HDPV_SIM_SOURCES}
   PUBLIC_DEPS hdpv::io embree TBB::tbb)
-target_compile_definitions(hdpv_sim PRIVATE HDPV_DATA_DIR="${PROJECT_SOURCE_DIR}/data")

@@ -7,6 +7,7 @@
 #include <fstream>
 #include <opencv2/imgcodecs.hpp>
 
+#include "hdpv/core/data_dir.h"
 #include "hdpv/core/error.h"
 #include "hdpv/core/fs.h"
 #include "hdpv/core/logging.h"
@@ -21,14 +22,11 @@
 #include "hdpv/sim/trajectory.h"
 #include "artefacts.h"
 
-#ifndef HDPV_DATA_DIR
-#define HDPV_DATA_DIR "data"
-#endif
 
 namespace hdpv::sim {
 namespace fs = std::filesystem;
 
-fs::path DataDir() { return fs::path(HDPV_DATA_DIR); }
+fs::path DataDir() { return core::DataDir(); }
 
 namespace {
 

@@ -70,12 +70,12 @@ TEST(Stopwatch, Measures) {
 }
 
 TEST(Logging, LevelsAndFile) {
-  EXPECT_THROW(SetupLogging(LoggingOptions{"verbose", "", false}), InputError);
+  EXPECT_THROW(SetupLogging(LoggingOptions{"verbose", "", false, ""}), InputError);
   const std::string file = ::testing::TempDir() + "hdpv_logging_test.log";
   // A parent that is a regular file cannot be created (spdlog makes missing folders).
   std::ofstream(file) << "";
-  EXPECT_THROW(SetupLogging(LoggingOptions{"info", file + "/sub.log", false}), InputError);
-  SetupLogging(LoggingOptions{"warn", file, false});
+  EXPECT_THROW(SetupLogging(LoggingOptions{"info", file + "/sub.log", false, ""}), InputError);
+  SetupLogging(LoggingOptions{"warn", file, false, ""});
   HDPV_LOG_INFO("below the level {}", 1);
   HDPV_LOG_WARN("visible {}", 42);
   FlushLogging();
@@ -83,7 +83,7 @@ TEST(Logging, LevelsAndFile) {
   const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   EXPECT_NE(text.find("visible 42"), std::string::npos) << text;
   EXPECT_EQ(text.find("below the level"), std::string::npos) << text;
-  SetupLogging(LoggingOptions{"off", "", false});
+  SetupLogging(LoggingOptions{"off", "", false, ""});
   std::remove(file.c_str());
 }
 
@@ -97,7 +97,7 @@ TEST(Logging, ConsoleStricterThanFile) {
   HDPV_LOG_WARN("tracking lost {}", 8);
   FlushLogging();
   const std::string console = ::testing::internal::GetCapturedStderr();
-  SetupLogging(LoggingOptions{"off", "", false});
+  SetupLogging(LoggingOptions{"off", "", false, ""});
   std::ifstream in(file);
   const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   EXPECT_NE(text.find("per-loop line 7"), std::string::npos) << text;

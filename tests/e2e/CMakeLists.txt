@@ -10,3 +10,9 @@ if(TARGET hdpv_slam AND TARGET hdpv_sim_app)
   endif()
   target_compile_definitions(hdpv_e2e_tests PRIVATE HDPV_E2E_WORK_DIR="${CMAKE_BINARY_DIR}/e2e")
 endif()
+
+# The installed tree works from any folder (its data found beside the tools).
+if(TARGET hdpv_slam AND TARGET hdpv_sim_app AND TARGET hdpv_depth_app)
+  add_test(NAME hdpv_install_test COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/install_test.sh ${CMAKE_BINARY_DIR})
+  set_tests_properties(hdpv_install_test PROPERTIES TIMEOUT 300 LABELS e2e)
+endif()

@@ -10,6 +10,7 @@
 #include <vector>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <regex>
 #include <sstream>
 #include <string>
@@ -83,7 +84,8 @@ TEST(SlamE2E, AccuracyWithinRegressionThresholds) {
   EXPECT_NE(text.find("ETA"), std::string::npos) << text;
   EXPECT_NE(Read(out / "run.log").find("loop rejected"), std::string::npos);
   for (const char* f : {"trajectory_tum.txt", "keyframes_tum.txt", "map.ply", "config_effective.yaml", "run.log",
-                        "metrics.json", "report.html", "lost_frames.txt"}) {
+                        "metrics.json", "report.html", "lost_frames.txt", "trajectory_kitti.txt",
+                        "trajectory_kitti_times.txt", "map_lidar.ply", "map_lidar_gt.ply"}) {
     EXPECT_TRUE(fs::exists(out / f)) << f;
   }
   const std::string m = Read(out / "metrics.json");
@@ -103,10 +105,47 @@ TEST(SlamE2E, AccuracyWithinRegressionThresholds) {
   EXPECT_GE(JsonNumber(m, "fraction"), t["ego_mask_fraction_min"].as<double>());
   EXPECT_LE(JsonNumber(m, "fraction"), t["ego_mask_fraction_max"].as<double>());
   EXPECT_NE(Read(out / "report.html").find("Ego-vehicle mask"), std::string::npos);
+  // The registered LiDAR map lies on the reference-pose map.
+  EXPECT_LE(JsonNumber(m, "c2c_plane_median_m"), t["lidar_map_c2c_plane_median_m"].as<double>());
+  EXPECT_LE(JsonNumber(m, "c2c_plane_p95_m"), t["lidar_map_c2c_plane_p95_m"].as<double>());
+  EXPECT_GT(JsonNumber(m, "points"), 1000);
+  // KITTI: one 12-value line per tracked frame, as many times.
+  const std::string kitti = Read(out / "trajectory_kitti.txt");
+  EXPECT_EQ(std::count(kitti.begin(), kitti.end(), '\n'), JsonNumber(m, "frames_tracked"));
   // The trajectory has one pose per tracked frame, every frame tracked.
   EXPECT_EQ(JsonNumber(m, "frames_tracked"), JsonNumber(m, "frames") - lost);
   // The up prior had a measurement on most keyframes (a street has many vertical edges).
   EXPECT_GE(JsonNumber(m, "keyframes_measured"), 0.9 * JsonNumber(m, "keyframes"));
+}
+
+// output.frame=utm: the first tracked frame sits at its reference pose in
+// UTM (East/North/Height of the ground-truth file), the rest follows.
+TEST(SlamE2E, UtmOutputAnchoredAtTheFirstReferencePose) {
+  ASSERT_FALSE(Sequence().empty());
+  const fs::path out = kWork / "run_utm";
+  ASSERT_EQ(RunCmd(Slam(out, "--set dataset.last_frame=20 --set output.frame=utm --set lidar_map.voxel_m=0.5")), 0);
+  fs::path gt_file;
+  for (const auto& e : fs::directory_iterator(Sequence()))
+    if (e.path().filename().string().rfind("GroundTruth", 0) == 0) gt_file = e.path();
+  ASSERT_FALSE(gt_file.empty());
+  std::istringstream gt(Read(gt_file));
+  std::string line;
+  std::getline(gt, line);  // header
+  std::getline(gt, line);
+  std::istringstream row(line);
+  std::vector<std::string> col((std::istream_iterator<std::string>(row)), std::istream_iterator<std::string>());
+  ASSERT_GE(col.size(), 11u) << line;
+  const double east = std::stod(col[8]), north = std::stod(col[9]), height = std::stod(col[10]);
+  std::istringstream traj(Read(out / "trajectory_tum.txt"));
+  std::getline(traj, line);  // comment
+  std::getline(traj, line);
+  double t = 0, x = 0, y = 0, z = 0;
+  std::istringstream(line) >> t >> x >> y >> z;
+  EXPECT_NEAR(x, east, 1e-3) << line;
+  EXPECT_NEAR(y, north, 1e-3) << line;
+  EXPECT_NEAR(z, height, 1e-3) << line;
+  EXPECT_NE(Read(out / "map.ply").find("property double x"), std::string::npos);
+  EXPECT_NE(Read(out / "map_lidar.ply").find("UTM"), std::string::npos);
 }
 
 TEST(SlamE2E, SameConfigAndSeedGiveTheSameTrajectory) {

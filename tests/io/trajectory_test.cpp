@@ -53,6 +53,21 @@ TEST(TrajectoryIo, TumRoundTrip) {
   EXPECT_FALSE(fs::exists(dir / ("t.txt.tmp-" + std::to_string(::getpid()))));
 }
 
+// UTM coordinates keep their tenth of a millimetre (9 significant digits
+// alone would round a northing of 4.8e6 m to 1 cm).
+TEST(TrajectoryIo, TumKeepsUtmCoordinatesToATenthOfAMillimetre) {
+  const fs::path dir = TempDir();
+  Trajectory t = RandomTrajectory(5, 2);
+  for (StampedPose& p : t) p.world_from_cam.translation += Eigen::Vector3d(631234.56789, 4851234.56789, 182.3456);
+  WriteTumTrajectory(dir / "utm.txt", t);
+  const Trajectory back = ReadTumTrajectory(dir / "utm.txt");
+  ASSERT_EQ(back.size(), t.size());
+  for (size_t i = 0; i < t.size(); ++i) {
+    EXPECT_LE((back[i].world_from_cam.translation - t[i].world_from_cam.translation).cwiseAbs().maxCoeff(), 5.1e-5)
+        << i;
+  }
+}
+
 TEST(TrajectoryIo, TumSkipsCommentsAndBlankLinesAndNormalisesQuaternion) {
   const fs::path dir = TempDir();
   WriteText(dir / "t.txt", "# header\n\n  # indented comment\n1.5 1 2 3 0 0 0 2\n2.5 4 5 6 0 0 1 0\n");

@@ -26,7 +26,8 @@ using Trajectory = std::vector<StampedPose>;
 Trajectory ReadTumTrajectory(const std::filesystem::path& path);
 
 // Writes TUM lines (timestamps with 9 decimals, values with 9 significant
-// digits after the point) atomically: the file appears complete or not at all.
+// digits; translations of 100 km or more, UTM coordinates, with 4 decimals)
+// atomically: the file appears complete or not at all.
 void WriteTumTrajectory(const std::filesystem::path& path, const Trajectory& trajectory);
 
 // Reads a KITTI pose file. times_path empty: pose i gets t = i (frame index);

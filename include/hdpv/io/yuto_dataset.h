@@ -142,6 +142,12 @@ class YutoDataset {
   std::filesystem::path image_path(size_t i) const;
   std::filesystem::path ground_truth_path() const;
 
+  // Every scan of LidarData/, sorted by time (not only those paired with a
+  // selected frame): the registered LiDAR map uses them all.
+  size_t NumScans() const;
+  std::int64_t scan_timestamp_ns(size_t k) const;
+  std::filesystem::path scan_path(size_t k) const;
+
   // Loads frame i. Returns nullopt and fills *error (naming the file) when its
   // image is missing, cannot be decoded or has another size than the sequence:
   // the caller logs, counts and goes on. Scan sizes are checked by Open; a scan

@@ -31,7 +31,7 @@
 
 namespace hdpv::loop {
 
-// The committed vocabulary (data/vocab/), resolved against HDPV_DATA_DIR.
+// The committed vocabulary (data/vocab/), found with core::DataDir().
 std::filesystem::path DefaultVocabularyPath();
 
 struct LoopEssentialGraphOptions {

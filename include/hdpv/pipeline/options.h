@@ -16,6 +16,7 @@
 #include "hdpv/tracking/depth_association.h"
 #include "hdpv/tracking/tracker.h"
 #include "hdpv/loop/loop_closer.h"
+#include "hdpv/pipeline/lidar_map.h"
 
 namespace hdpv::pipeline {
 
@@ -104,15 +105,25 @@ struct MappingStageOptions {
 struct OutputOptions {
   bool write_map = true;     // map.ply
   bool write_report = true;  // report.html (when ground truth exists)
+  bool write_kitti = true;   // trajectory_kitti.txt + trajectory_kitti_times.txt
   bool progress = true;      // progress line on stderr
+  // Frame of the written trajectories and maps: "local" (the SLAM's world:
+  // the first tracked frame's camera) or "utm" (the dataset's
+  // East/North/Height, anchored at the first tracked frame's reference pose
+  // alone, no fit to the rest, the way an MMS user overlays a survey).
+  std::string frame = "local";
 
   template <class V>
   void VisitFields(V& v) {
     v.Field("write_map", write_map, "write map.ply (map points, coloured)");
     v.Field("write_report", write_report, "write report.html when ground truth exists");
+    v.Field("write_kitti", write_kitti, "also write the trajectory in KITTI format (+ its times file)");
     v.Field("progress", progress, "progress line on stderr");
+    v.Field("frame", frame, "local | utm: frame of the written trajectories and maps");
   }
-  void Check() const {}
+  void Check() const {
+    core::CheckOption(frame == "local" || frame == "utm", "frame", "must be local or utm");
+  }
 };
 
 struct SlamOptions {
@@ -126,6 +137,7 @@ struct SlamOptions {
   loop::LoopClosingOptions loop_closing;
   eval::EvalOptions evaluation;
   OutputOptions output;
+  LidarMapOptions lidar_map;
   std::string log_level = "info";          // run.log
   std::string console_log_level = "warn";  // stderr (a stricter one of the two applies)
 
@@ -144,6 +156,7 @@ struct SlamOptions {
     v.Section("loop_closing", loop_closing);
     v.Section("evaluation", evaluation);
     v.Section("output", output);
+    v.Section("lidar_map", lidar_map);
   }
   void Check() const;
 };

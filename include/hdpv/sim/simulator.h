@@ -29,7 +29,7 @@ struct RunStats {
   double seconds = 0;          // wall clock
 };
 
-// The repository's data folder (compile-time HDPV_DATA_DIR).
+// The data folder (core::DataDir: $HDPV_DATA_DIR, an installed share/hdpv, or the source tree's data/).
 std::filesystem::path DataDir();
 
 // The returns of one scan whose bearing in the camera frame lies inside the

@@ -1,0 +1,112 @@
+#pragma once
+// The registered LiDAR map (map_lidar.ply): every scan of the recording moved
+// into the world with a trajectory, coloured from the panorama nearest in
+// time, with the vehicle's own returns removed, voxel-downsampled. Made from
+// the estimate, and from the reference poses for comparison.
+#include <Eigen/Core>
+#include <array>
+#include <cstdint>
+#include <filesystem>
+#include <unordered_map>
+#include <vector>
+
+#include "hdpv/core/config.h"
+#include "hdpv/geometry/sim3.h"
+#include "hdpv/io/trajectory.h"
+#include "hdpv/io/yuto_dataset.h"
+
+namespace hdpv::pipeline {
+
+// Config section "lidar_map".
+struct LidarMapOptions {
+  bool enabled = true;
+  double voxel_m = 0.10;  // one point (the centroid) per voxel of this edge
+  double min_range_m = 1.0;
+  // Range noise grows with range and far returns are few per voxel: 60 m
+  // keeps the street's facades (our LiDAR reaches 100 m).
+  double max_range_m = 60.0;
+  // Returns inside this box of the camera frame (x toward the panorama's
+  // centre column, y left, z up; metres) are the vehicle and its roof rack.
+  // 3 m each way in x and y covers a car whichever way the camera's centre
+  // column faces; the camera is ~2.6 m above the road, whose returns stay.
+  std::vector<double> vehicle_box_min{-3.0, -3.0, -2.3};
+  std::vector<double> vehicle_box_max{3.0, 3.0, 0.5};
+  // A scan between two posed frames further apart than this (a loss) is left out.
+  double max_pose_gap_s = 0.5;
+  bool colour = true;  // from the panorama nearest in time (grey where none)
+
+  template <class V>
+  void VisitFields(V& v) {
+    v.Field("enabled", enabled, "write map_lidar.ply (and map_lidar_gt.ply with reference poses)");
+    v.Field("voxel_m", voxel_m, "voxel edge of the downsampling (m)");
+    v.Field("min_range_m", min_range_m, "returns nearer than this are dropped (m)");
+    v.Field("max_range_m", max_range_m, "returns farther than this are dropped (m)");
+    v.Field("vehicle_box_min", vehicle_box_min, "vehicle box in the camera frame, lower corner (m)");
+    v.Field("vehicle_box_max", vehicle_box_max, "vehicle box in the camera frame, upper corner (m)");
+    v.Field("max_pose_gap_s", max_pose_gap_s,
+            "scans in a gap of the trajectory longer than this are left out (s)");
+    v.Field("colour", colour, "colour points from the nearest panorama");
+  }
+  void Check() const;
+};
+
+struct ColouredPoint {
+  Eigen::Vector3d p;  // world
+  std::array<std::uint8_t, 3> rgb{};
+};
+
+// Voxel-grid downsampling by accumulation: one centroid (and mean colour) per
+// occupied voxel, points added one at a time. pcl::VoxelGrid needs the whole
+// cloud in memory at once (hundreds of millions of returns on a 7 km run) and
+// refuses extents whose voxel count overflows 32 bits (about 2 km square at
+// 0.1 m); here memory is one entry per occupied voxel. Voxels are aligned to
+// the world origin, as pcl::VoxelGrid's.
+class VoxelAccumulator {
+ public:
+  explicit VoxelAccumulator(double voxel_m);
+  void Add(const Eigen::Vector3d& p, const std::array<std::uint8_t, 3>& rgb);
+  size_t NumVoxels() const { return voxels_.size(); }
+  size_t NumAdded() const { return added_; }
+  // Centroids sorted by voxel index (z, y, x), so the output does not
+  // depend on the hash table's order.
+  std::vector<ColouredPoint> Points() const;
+
+ private:
+  struct Sums {
+    Eigen::Vector3d p = Eigen::Vector3d::Zero();
+    std::array<std::uint32_t, 3> rgb{};
+    std::uint32_t n = 0;
+  };
+  double voxel_m_;
+  size_t added_ = 0;
+  std::unordered_map<std::uint64_t, Sums> voxels_;
+};
+
+struct LidarMapStats {
+  size_t scans_used = 0, scans_outside = 0;  // outside: beyond the trajectory or in a gap of it
+  size_t returns_used = 0, returns_vehicle = 0, returns_range = 0;
+  size_t points = 0;  // after downsampling
+  double seconds = 0;
+};
+
+struct LidarMap {
+  std::vector<ColouredPoint> points;
+  LidarMapStats stats;
+};
+
+// Every scan of `dataset` whose time lies within `world_from_cam` (sorted by
+// time; the pose at a scan's time is interpolated between its two frames),
+// moved by world_from_cam(t_scan) * cam_from_lidar and then by
+// `out_from_world` (e.g. the ATE alignment). Colour: the return projected
+// into the panorama of the trajectory's frame nearest in time, unless
+// `usable` (CV_8U, 0 = the ego vehicle) marks the pixel.
+LidarMap BuildLidarMap(const io::YutoDataset& dataset, const io::Trajectory& world_from_cam,
+                       const LidarMapOptions& options, const geometry::Sim3d& out_from_world,
+                       const cv::Mat& usable = cv::Mat(), bool colour = true);
+
+// Binary little-endian PLY: x y z as double (so UTM coordinates keep their
+// millimetres), red green blue; atomic.
+void WriteCloudPly(const std::filesystem::path& path, const std::vector<ColouredPoint>& points,
+                   const std::string& comment);
+
+}  // namespace hdpv::pipeline

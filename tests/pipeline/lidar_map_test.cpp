@@ -1,0 +1,89 @@
+#include "hdpv/pipeline/lidar_map.h"
+
+#include <gtest/gtest.h>
+
+#include <cstring>
+#include <fstream>
+#include <sstream>
+
+#include "hdpv/core/error.h"
+
+namespace hdpv::pipeline {
+namespace {
+
+using Rgb = std::array<std::uint8_t, 3>;
+
+TEST(VoxelAccumulator, OneCentroidAndMeanColourPerVoxel) {
+  VoxelAccumulator acc(0.5);
+  acc.Add({0.1, 0.1, 0.1}, Rgb{10, 20, 30});
+  acc.Add({0.3, 0.2, 0.4}, Rgb{20, 40, 61});
+  acc.Add({0.7, 0.1, 0.1}, Rgb{0, 0, 0});     // next voxel in x
+  acc.Add({-0.1, 0.1, 0.1}, Rgb{1, 1, 1});    // floor: voxel -1, not 0
+  EXPECT_EQ(acc.NumAdded(), 4u);
+  ASSERT_EQ(acc.NumVoxels(), 3u);
+  const std::vector<ColouredPoint> pts = acc.Points();
+  ASSERT_EQ(pts.size(), 3u);
+  // Sorted by (z, y, x) voxel index: x = -1, 0, 1.
+  EXPECT_EQ(pts[0].p, Eigen::Vector3d(-0.1, 0.1, 0.1));
+  EXPECT_NEAR((pts[1].p - Eigen::Vector3d(0.2, 0.15, 0.25)).norm(), 0, 1e-15);
+  EXPECT_EQ(pts[1].rgb, (Rgb{15, 30, 46}));  // 45.5 rounds half up
+  EXPECT_EQ(pts[2].p, Eigen::Vector3d(0.7, 0.1, 0.1));
+}
+
+TEST(VoxelAccumulator, OrderDoesNotDependOnInsertion) {
+  VoxelAccumulator a(0.1), b(0.1);
+  std::vector<Eigen::Vector3d> p;
+  for (int i = 0; i < 200; ++i) p.emplace_back(std::sin(i) * 30, std::cos(3 * i) * 20, i * 0.01 - 1);
+  for (const auto& q : p) a.Add(q, Rgb{});
+  for (auto it = p.rbegin(); it != p.rend(); ++it) b.Add(*it, Rgb{});
+  const auto pa = a.Points(), pb = b.Points();
+  ASSERT_EQ(pa.size(), pb.size());
+  for (size_t i = 0; i < pa.size(); ++i) EXPECT_LT((pa[i].p - pb[i].p).norm(), 1e-12) << i;
+}
+
+TEST(VoxelAccumulator, RefusesPointsBeyondItsExtent) {
+  VoxelAccumulator acc(0.1);
+  EXPECT_NO_THROW(acc.Add({1e5, -1e5, 0}, Rgb{}));  // +-100 km around the local origin
+  EXPECT_THROW(acc.Add({4.8e6, 0, 0}, Rgb{}), ContractError);  // a UTM northing: build locally, move when writing
+}
+
+TEST(LidarMapOptions, ChecksNameTheKey) {
+  LidarMapOptions o;
+  EXPECT_NO_THROW(o.Check());
+  o.vehicle_box_min = {1, 2};
+  try {
+    o.Check();
+    FAIL() << "no error";
+  } catch (const std::exception& e) {
+    EXPECT_NE(std::string(e.what()).find("vehicle_box_min"), std::string::npos) << e.what();
+  }
+  o = LidarMapOptions();
+  o.max_range_m = 0.5;
+  EXPECT_THROW(o.Check(), std::exception);
+}
+
+TEST(WriteCloudPly, BinaryRecordsReadBack) {
+  const std::filesystem::path path = ::testing::TempDir() + "hdpv_cloud_test.ply";
+  const std::vector<ColouredPoint> pts = {{{631234.5678, 4851234.5678, 182.25}, Rgb{1, 2, 3}},
+                                          {{-1.5, 0.25, 1e-3}, Rgb{255, 128, 0}}};
+  WriteCloudPly(path, pts, "test cloud");
+  std::ifstream in(path, std::ios::binary);
+  std::string line, header;
+  while (std::getline(in, line) && line != "end_header") header += line + "\n";
+  EXPECT_NE(header.find("format binary_little_endian 1.0"), std::string::npos);
+  EXPECT_NE(header.find("element vertex 2"), std::string::npos);
+  EXPECT_NE(header.find("comment test cloud"), std::string::npos);
+  for (const ColouredPoint& q : pts) {
+    double xyz[3];
+    std::uint8_t rgb[3];
+    in.read(reinterpret_cast<char*>(xyz), sizeof(xyz));
+    in.read(reinterpret_cast<char*>(rgb), sizeof(rgb));
+    EXPECT_EQ(Eigen::Vector3d(xyz[0], xyz[1], xyz[2]), q.p);  // doubles: UTM kept exactly
+    EXPECT_EQ(std::memcmp(rgb, q.rgb.data(), 3), 0);
+  }
+  EXPECT_EQ(in.peek(), std::char_traits<char>::eof());
+  std::filesystem::remove(path);
+}
+
+}  // namespace
+}  // namespace hdpv::pipeline
