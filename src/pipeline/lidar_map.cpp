@@ -169,7 +169,7 @@ LidarMap BuildLidarMap(const io::YutoDataset& dataset, const io::Trajectory& wor
 }
 
 void WriteCloudPly(const std::filesystem::path& path, const std::vector<ColouredPoint>& points,
-                   const std::string& comment) {
+                   const std::string& comment, const geometry::Sim3d& out_from_points) {
   core::WriteFileAtomically(path, [&](std::ostream& out) {
     out << "ply\nformat binary_little_endian 1.0\ncomment " << comment << "\nelement vertex " << points.size()
         << "\nproperty double x\nproperty double y\nproperty double z\nproperty uchar red\nproperty uchar "
@@ -178,7 +178,8 @@ void WriteCloudPly(const std::filesystem::path& path, const std::vector<Coloured
     char record[3 * sizeof(double) + 3];
     for (const ColouredPoint& q : points) {
       // Little-endian hosts only (x86-64, arm64): the bytes are written as they are.
-      std::memcpy(record, q.p.data(), 3 * sizeof(double));
+      const Eigen::Vector3d p = out_from_points * q.p;
+      std::memcpy(record, p.data(), 3 * sizeof(double));
       std::memcpy(record + 3 * sizeof(double), q.rgb.data(), 3);
       out.write(record, sizeof(record));
     }

@@ -252,15 +252,11 @@ struct LidarMapSummary {
   double mb = 0;  // map_lidar.ply's size
 };
 
-std::vector<ColouredPoint> Moved(const geometry::Sim3d& to_from_from, std::vector<ColouredPoint> points) {
-  for (ColouredPoint& q : points) q.p = to_from_from * q.p;
-  return points;
-}
-
-std::vector<Eigen::Vector3d> Positions(const std::vector<ColouredPoint>& points) {
+std::vector<Eigen::Vector3d> Positions(const geometry::Sim3d& to_from_from,
+                                       const std::vector<ColouredPoint>& points) {
   std::vector<Eigen::Vector3d> p;
   p.reserve(points.size());
-  for (const ColouredPoint& q : points) p.push_back(q.p);
+  for (const ColouredPoint& q : points) p.push_back(to_from_from * q.p);
   return p;
 }
 
@@ -276,10 +272,10 @@ std::optional<LidarMapSummary> WriteLidarMaps(const RunOutput& out, const SlamOp
   const std::string voxel = ", voxel " + Num(options.lidar_map.voxel_m) + " m";
   const LidarMap map = BuildLidarMap(dataset, est, options.lidar_map, geometry::Sim3d(), usable);
   r.est = map.stats;
-  WriteCloudPly(out.File("map_lidar.ply"),
-                Moved(geometry::Sim3d(out_from_world.value_or(geometry::Rigid3d())), map.points),
+  WriteCloudPly(out.File("map_lidar.ply"), map.points,
                 std::string("hdpv registered LiDAR map from the estimated trajectory, ") +
-                    (utm ? "UTM (anchored at the first reference pose)" : "SLAM world frame") + voxel);
+                    (utm ? "UTM (anchored at the first reference pose)" : "SLAM world frame") + voxel,
+                geometry::Sim3d(out_from_world.value_or(geometry::Rigid3d())));
   r.mb = std::filesystem::file_size(out.File("map_lidar.ply")) / 1e6;
   if (e.ev) {
     // The reference-pose map, built in the reference's local frame, is
@@ -288,13 +284,14 @@ std::optional<LidarMapSummary> WriteLidarMaps(const RunOutput& out, const SlamOp
     const LidarMap gt = BuildLidarMap(dataset, e.gt, options.lidar_map, geometry::Sim3d(), usable, false);
     r.gt = gt.stats;
     const geometry::Sim3d& gt_from_est = e.ev->ate.gt_from_est;
-    r.c2c = eval::CloudToCloud(Positions(Moved(gt_from_est, map.points)), Positions(gt.points));
+    r.c2c = eval::CloudToCloud(Positions(gt_from_est, map.points), Positions(geometry::Sim3d(), gt.points));
     const geometry::Sim3d out_from_gt =
         utm ? geometry::Sim3d(1.0, Eigen::Quaterniond::Identity(), dataset.origin_enh())
             : gt_from_est.Inverse();
-    WriteCloudPly(out.File("map_lidar_gt.ply"), Moved(out_from_gt, gt.points),
+    WriteCloudPly(out.File("map_lidar_gt.ply"), gt.points,
                   std::string("hdpv registered LiDAR map from the reference poses, ") +
-                      (utm ? "UTM" : "SLAM world frame (through the ATE alignment)") + voxel);
+                      (utm ? "UTM" : "SLAM world frame (through the ATE alignment)") + voxel,
+                  out_from_gt);
   }
   r.seconds = sw.ElapsedMs() / 1000.0;
   HDPV_LOG_INFO(

@@ -20,7 +20,11 @@ namespace hdpv::pipeline {
 // Config section "lidar_map".
 struct LidarMapOptions {
   bool enabled = true;
-  double voxel_m = 0.10;  // one point (the centroid) per voxel of this edge
+  // One point (the centroid) per voxel of this edge. Memory and file grow
+  // with the number of voxels: on the sample's 252 m, 0.2 m makes 0.5 M
+  // points and 13 MB (0.1 m: 1.4 M, 38 MB, about 2.5x the peak memory
+  // added; docs/results.md, "Registered LiDAR map").
+  double voxel_m = 0.20;
   double min_range_m = 1.0;
   // Range noise grows with range and far returns are few per voxel: 60 m
   // keeps the street's facades (our LiDAR reaches 100 m).
@@ -106,7 +110,8 @@ LidarMap BuildLidarMap(const io::YutoDataset& dataset, const io::Trajectory& wor
 
 // Binary little-endian PLY: x y z as double (so UTM coordinates keep their
 // millimetres), red green blue; atomic.
+// Each point is written as out_from_points * p.
 void WriteCloudPly(const std::filesystem::path& path, const std::vector<ColouredPoint>& points,
-                   const std::string& comment);
+                   const std::string& comment, const geometry::Sim3d& out_from_points = geometry::Sim3d());
 
 }  // namespace hdpv::pipeline
