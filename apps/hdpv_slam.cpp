@@ -5,6 +5,7 @@
 #include <iostream>
 
 #include "hdpv/core/error.h"
+#include "hdpv/core/interrupt.h"
 #include "hdpv/core/logging.h"
 #include "hdpv/core/memory.h"
 #include "hdpv/pipeline/run.h"
@@ -28,6 +29,7 @@ int main(int argc, char** argv) {
                "the console also shows what run.log gets (per-frame and per-loop lines; console_log_level=trace)");
   app.add_option("--log-level", log_level, "run.log: trace, debug, info, warn, error (overrides log_level)");
   CLI11_PARSE(app, argc, argv);
+  hdpv::core::InstallInterruptHandlers();
   // Until the run's own logger (console + run.log) is set up: the dataset's
   // and calibration's info lines reach run.log through the run, not stderr.
   hdpv::core::SetupLogging({"info", "", true, verbose ? "trace" : "warn"});
@@ -51,6 +53,9 @@ int main(int argc, char** argv) {
     std::printf("outputs in %s%s\n", req.output_dir.string().c_str(),
                 s.has_metrics ? " (report.html, metrics.json, trajectory_tum.txt, run.log)" : "");
     return 0;
+  } catch (const hdpv::core::Interrupted& e) {
+    std::cerr << "hdpv_slam: " << e.what() << "; nothing written to the output folder (its staging folder removed)\n";
+    return e.exit_code();
   } catch (const hdpv::InputError& e) {
     std::cerr << "hdpv_slam: error: " << e.what() << "\n";
     return 2;

@@ -17,9 +17,9 @@ namespace {
 
 constexpr int kColumns = 16;
 constexpr int kImNum = 0, kGpsTime = 5, kFilename = 7, kEast = 8, kOmega = 11, kImgH = 14, kImgW = 15;
-const char* const kNames[kColumns] = {"ImNum", "Cam",    "CamImNm", "Rotate", "Error", "GPSTime",
-                                      "Index", "Filename", "East",  "North",  "Height", "Omega",
-                                      "Phi",   "Kappa",  "img_h",   "img_w"};
+const char* const kNames[kColumns] = {"ImNum", "Cam",      "CamImNm", "Rotate", "Error",  "GPSTime",
+                                      "Index", "Filename", "East",    "North",  "Height", "Omega",
+                                      "Phi",   "Kappa",    "img_h",   "img_w"};
 
 bool ParseDouble(const std::string& s, double* out) {
   char* end = nullptr;
@@ -35,34 +35,14 @@ std::string StemOf(const std::string& filename) {
   return dot == std::string::npos || dot == 0 ? base : base.substr(0, dot);
 }
 
-}  // namespace
-
-std::vector<GroundTruthRow> ReadGroundTruth(const fs::path& file) {
-  if (!fs::is_regular_file(file)) throw InputError("ground-truth file not found: " + file.string());
-  std::istringstream in(core::ReadTextFile(file));
-  std::vector<GroundTruthRow> rows;
-  std::string line;
-  int line_no = 0;
-  bool first = true;
-  while (std::getline(in, line)) {
-    ++line_no;
-    if (!line.empty() && line.back() == '\r') line.pop_back();
-    std::istringstream ls(line);
-    std::vector<std::string> tok;
-    for (std::string t; ls >> t;) tok.push_back(t);
-    if (tok.empty()) continue;
-    double num = 0;
-    if (first) {
-      first = false;
-      if (!ParseDouble(tok[0], &num)) continue;  // the header line
-    }
-    const std::string where = file.string() + ":" + std::to_string(line_no) + ": ";
+// One row's tokens; InputError prefixed with `where` ("<file>:<line>: ").
+GroundTruthRow ParseRow(const std::vector<std::string>& tok, const std::string& where) {
     if (static_cast<int>(tok.size()) != kColumns)
       throw InputError(where + "expected " + std::to_string(kColumns) + " columns, found " +
                        std::to_string(tok.size()));
     double v[kColumns] = {};
-    for (int c : {kImNum, kGpsTime, kEast, kEast + 1, kEast + 2, kOmega, kOmega + 1, kOmega + 2,
-                  kImgH, kImgW}) {
+    for (int c :
+         {kImNum, kGpsTime, kEast, kEast + 1, kEast + 2, kOmega, kOmega + 1, kOmega + 2, kImgH, kImgW}) {
       if (!ParseDouble(tok[c], &v[c]))
         throw InputError(where + "column " + std::to_string(c + 1) + " (" + kNames[c] +
                          ") is not a number: '" + tok[c] + "'");
@@ -83,7 +63,37 @@ std::vector<GroundTruthRow> ReadGroundTruth(const fs::path& file) {
     r.img_h = static_cast<int>(v[kImgH]);
     r.img_w = static_cast<int>(v[kImgW]);
     if (r.stem.empty()) throw InputError(where + "empty Filename");
-    rows.push_back(std::move(r));
+    return r;
+}
+
+}  // namespace
+
+std::vector<GroundTruthRow> ReadGroundTruth(const fs::path& file, std::vector<SkippedInput>* skipped) {
+  if (!fs::is_regular_file(file)) throw InputError("ground-truth file not found: " + file.string());
+  std::istringstream in(core::ReadTextFile(file));
+  std::vector<GroundTruthRow> rows;
+  std::string line;
+  int line_no = 0;
+  bool first = true;
+  while (std::getline(in, line)) {
+    ++line_no;
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    std::istringstream ls(line);
+    std::vector<std::string> tok;
+    for (std::string t; ls >> t;) tok.push_back(t);
+    if (tok.empty()) continue;
+    double num = 0;
+    if (first) {
+      first = false;
+      if (!ParseDouble(tok[0], &num)) continue;  // the header line
+    }
+    const std::string where = file.string() + ":" + std::to_string(line_no) + ": ";
+    try {
+      rows.push_back(ParseRow(tok, where));
+    } catch (const InputError& e) {
+      if (!skipped) throw;
+      skipped->push_back({file.string() + ":" + std::to_string(line_no), e.what() + where.size()});
+    }
   }
   if (rows.empty()) throw InputError(file.string() + ": no ground-truth rows");
   return rows;
@@ -95,10 +105,10 @@ void WriteGroundTruth(const fs::path& file, const std::vector<GroundTruthRow>& r
     out << "\n";
     for (const GroundTruthRow& r : rows) {
       // 17 significant digits: GPS seconds and UTM metres survive the round trip.
-      out << std::setprecision(17) << r.im_num << " 0 0 0 0 " << r.gps_time_s << " " << r.im_num
-          << " " << r.stem << ".tif " << r.east_north_height.x() << " " << r.east_north_height.y()
-          << " " << r.east_north_height.z() << " " << r.omega_deg << " " << r.phi_deg << " "
-          << r.kappa_deg << " " << r.img_h << " " << r.img_w << "\n";
+      out << std::setprecision(17) << r.im_num << " 0 0 0 0 " << r.gps_time_s << " " << r.im_num << " "
+          << r.stem << ".tif " << r.east_north_height.x() << " " << r.east_north_height.y() << " "
+          << r.east_north_height.z() << " " << r.omega_deg << " " << r.phi_deg << " " << r.kappa_deg << " "
+          << r.img_h << " " << r.img_w << "\n";
     }
   });
 }

@@ -1,6 +1,8 @@
 #include "hdpv/io/yuto_dataset.h"
 
 #include <algorithm>
+#include <iomanip>
+#include <sstream>
 #include <cmath>
 #include <opencv2/imgcodecs.hpp>
 
@@ -25,6 +27,8 @@ void DatasetOptions::Check() const {
   core::CheckOption(last_frame == -1 || last_frame >= first_frame, "last_frame",
                     "must be -1 or >= first_frame");
   core::CheckOption(frame_step >= 1, "frame_step", "must be >= 1");
+  core::CheckOption(on_bad_frame == "skip" || on_bad_frame == "fail", "on_bad_frame",
+                    "must be skip or fail, got '" + on_bad_frame + "'");
 }
 
 struct YutoDataset::Impl {
@@ -37,6 +41,7 @@ struct YutoDataset::Impl {
   std::vector<fs::path> scan_paths;        // sorted by time
   std::vector<std::int64_t> scan_times;
   std::vector<std::vector<size_t>> pairs;  // per frame: scan indices, nearest first
+  std::vector<SkippedInput> skipped;       // left out by Open (on_bad_frame = skip)
   Eigen::Vector3d origin = Eigen::Vector3d::Zero();
   int width = 0, height = 0;
 };
@@ -67,27 +72,40 @@ fs::path FindGroundTruth(const fs::path& root) {
   return found.front();
 }
 
-void ListScans(const fs::path& dir, std::vector<fs::path>* paths, std::vector<std::int64_t>* times) {
+// A bad item: appended to `skipped` when given (on_bad_frame = skip), else
+// an InputError naming it.
+void Bad(std::vector<SkippedInput>* skipped, const std::string& item, const std::string& reason) {
+  if (!skipped) throw InputError(item + ": " + reason + " (dataset.on_bad_frame is fail; skip goes on without it)");
+  skipped->push_back({item, reason});
+}
+
+void ListScans(const fs::path& dir, std::vector<fs::path>* paths, std::vector<std::int64_t>* times,
+               std::vector<SkippedInput>* skipped) {
   std::vector<std::pair<std::int64_t, fs::path>> scans;
   for (const auto& e : fs::directory_iterator(dir)) {
     if (!e.is_regular_file() || e.path().extension() != ".bin") continue;
     const std::optional<std::int64_t> t = ScanTimestampFromName(e.path());
-    if (!t) throw InputError(e.path().string() + ": LiDAR scan name is not an integer timestamp (GPSTime * 1e9)");
-    // Checked here so a truncated scan stops the run before any work, not hours in.
+    if (!t) {
+      Bad(skipped, e.path().string(), "LiDAR scan name is not an integer timestamp (GPSTime * 1e9)");
+      continue;
+    }
+    // Checked here so a truncated scan is known before any work, not hours in.
     const std::uintmax_t size = e.file_size();
-    if (size % 16 != 0)
-      throw InputError(e.path().string() + ": size " + std::to_string(size) +
-                       " bytes is not a multiple of 16 (float32 x y z intensity records)");
+    if (size % 16 != 0) {
+      Bad(skipped, e.path().string(),
+          "size " + std::to_string(size) + " bytes is not a multiple of 16 (float32 x y z intensity records)");
+      continue;
+    }
     scans.emplace_back(*t, e.path());
   }
   std::sort(scans.begin(), scans.end());
-  for (size_t i = 1; i < scans.size(); ++i) {
-    if (scans[i].first == scans[i - 1].first)
-      throw InputError(scans[i].second.string() + ": same timestamp as " + scans[i - 1].second.string());
-  }
-  for (auto& s : scans) {
-    times->push_back(s.first);
-    paths->push_back(std::move(s.second));
+  for (size_t i = 0; i < scans.size(); ++i) {
+    if (i > 0 && scans[i].first == times->back()) {
+      Bad(skipped, scans[i].second.string(), "same timestamp as " + paths->back().string());
+      continue;
+    }
+    times->push_back(scans[i].first);
+    paths->push_back(std::move(scans[i].second));
   }
 }
 
@@ -140,22 +158,41 @@ YutoDataset YutoDataset::Open(const DatasetOptions& options) {
 
   d->gt_file = options.ground_truth.empty() ? FindGroundTruth(d->root) : Below(d->root, options.ground_truth);
   core::RequireFile(d->gt_file, "ground-truth file (dataset.ground_truth)");
-  const std::vector<GroundTruthRow> all = ReadGroundTruth(d->gt_file);
+  std::vector<SkippedInput>* skipped = options.on_bad_frame == "skip" ? &d->skipped : nullptr;
+  const std::vector<GroundTruthRow> all = ReadGroundTruth(d->gt_file, skipped);
   const int n = static_cast<int>(all.size());
   if (options.first_frame >= n || options.last_frame >= n)
     throw InputError("dataset.first_frame/last_frame (" + std::to_string(options.first_frame) + ", " +
                      std::to_string(options.last_frame) + ") beyond the " + std::to_string(n) +
                      " rows of " + d->gt_file.string());
   const int last = options.last_frame < 0 ? n - 1 : options.last_frame;
-  for (int i = options.first_frame; i <= last; i += options.frame_step) d->rows.push_back(all[i]);
+  for (int i = options.first_frame; i <= last; i += options.frame_step) {
+    // A frame's time must follow the previous one's: a repeated or earlier
+    // GPSTime is a broken row (the motion model and the pairing need order).
+    if (!d->rows.empty() && !(all[i].gps_time_s > d->rows.back().gps_time_s)) {
+      std::ostringstream why;
+      why << std::setprecision(16) << "GPSTime " << all[i].gps_time_s << " of " << all[i].stem
+          << " does not follow the previous frame's " << d->rows.back().gps_time_s;
+      Bad(skipped, d->gt_file.string() + " (row ImNum " + std::to_string(all[i].im_num) + ")", why.str());
+      continue;
+    }
+    d->rows.push_back(all[i]);
+  }
   d->origin = d->rows.front().east_north_height;
 
-  ListScans(lidar, &d->scan_paths, &d->scan_times);
+  ListScans(lidar, &d->scan_paths, &d->scan_times, skipped);
   if (d->scan_paths.empty()) HDPV_LOG_WARN("{}: no LiDAR scans; frames get none", lidar.string());
   size_t unpaired = 0, missing = 0;
   for (const GroundTruthRow& r : d->rows) {
     d->pairs.push_back(PairScans(d->scan_times, r.gps_time_s, options.max_scan_offset_s, options.extra_scans));
-    if (d->pairs.back().empty()) ++unpaired;
+    if (d->pairs.back().empty()) {
+      ++unpaired;
+      if (!d->scan_paths.empty()) {
+        std::ostringstream why;
+        why << "no LiDAR scan within " << options.max_scan_offset_s << " s (tracked without LiDAR depth)";
+        Bad(skipped, (d->images / (r.stem + ".jpg")).string(), why.str());
+      }
+    }
     if (!fs::is_regular_file(d->images / (r.stem + ".jpg"))) ++missing;
   }
   if (missing == d->rows.size())
@@ -217,6 +254,8 @@ fs::path YutoDataset::scan_path(size_t k) const {
   HDPV_CHECK(k < NumScans(), "scan " << k << " of " << NumScans());
   return impl_->scan_paths[k];
 }
+
+const std::vector<SkippedInput>& YutoDataset::skipped_at_open() const { return impl_->skipped; }
 
 fs::path YutoDataset::image_path(size_t i) const {
   HDPV_CHECK(i < size(), "frame " << i << " of " << size());

@@ -9,6 +9,7 @@
 
 #include "hdpv/core/error.h"
 #include "hdpv/core/fs.h"
+#include "hdpv/core/interrupt.h"
 #include "hdpv/core/logging.h"
 #include "hdpv/core/progress.h"
 #include "hdpv/geometry/equirect_camera.h"
@@ -136,6 +137,7 @@ LidarMap BuildLidarMap(const io::YutoDataset& dataset, const io::Trajectory& wor
     const geometry::Rigid3d pano_from_cam_t = nearest.world_from_cam.Inverse() * world_from_cam_t;
     const cv::Mat& image = colour ? panoramas.Get(FrameAt(stamps, nearest.t)) : cv::Mat();
     const bool has_image = !image.empty() && image.cols == camera.width() && image.rows == camera.height();
+    core::ThrowIfInterrupted("while building the LiDAR map");
     const io::LidarScan scan = io::ReadLidarScan(dataset.scan_path(k));
     ++st.scans_used;
     for (const pcl::PointXYZI& q : scan.points->points) {

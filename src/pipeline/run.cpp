@@ -10,12 +10,14 @@
 #include <sstream>
 
 #include "hdpv/core/fs.h"
+#include "hdpv/core/interrupt.h"
 #include "hdpv/core/logging.h"
 #include "hdpv/core/progress.h"
 #include "hdpv/eval/cloud_distance.h"
 #include "hdpv/eval/evaluate.h"
 #include "hdpv/eval/loop_eval.h"
 #include "hdpv/io/trajectory.h"
+#include "hdpv/pipeline/bad_input.h"
 #include "hdpv/pipeline/ego_vehicle.h"
 #include "hdpv/pipeline/lidar_map.h"
 #include "hdpv/pipeline/report.h"
@@ -131,17 +133,25 @@ void MarkReobserved(const mapping::Map& map, int min_shared, eval::LoopEvalResul
 // Every frame of the recording through the SLAM system, in order, with the
 // progress line; a frame that cannot be loaded is skipped and named.
 void TrackSequence(const io::YutoDataset& dataset, bool show_progress, const core::Stopwatch& wall,
-                   SlamSystem* slam) {
+                   SlamSystem* slam, BadInputLog* bad) {
   core::Progress progress("hdpv_slam", dataset.size(), show_progress);
   const std::vector<double> stamps = dataset.Timestamps();
   for (size_t i = 0; i < dataset.size(); ++i) {
+    core::ThrowIfInterrupted("before frame " + std::to_string(i) + " of " + std::to_string(dataset.size()));
     core::Stopwatch load;
     std::string error;
     const std::optional<io::Frame> frame = dataset.Load(i, &error);
     if (!frame) {
-      HDPV_LOG_WARN("frame {} skipped: {}", i, error);
+      const std::string image = dataset.image_path(i).string();
+      bad->Add(image, error.rfind(image + ": ", 0) == 0 ? error.substr(image.size() + 2) : error);
       slam->SkipFrame(i, stamps[i]);
       continue;
+    }
+    for (const io::LidarScan& scan : frame->scans) {
+      if (scan.dropped_non_finite > 0)
+        bad->Add(scan.path.string(), std::to_string(scan.dropped_non_finite) + " non-finite records of " +
+                                         std::to_string(scan.dropped_non_finite + scan.points->size()) +
+                                         " left out");
     }
     slam->ProcessFrame(*frame, load.ElapsedMs());
     const SlamStats& st = slam->stats();
@@ -339,6 +349,7 @@ struct RunFacts {
   std::vector<std::pair<std::string, double>> stage_ms;  // per frame
   double features_with_depth;                            // mean share per frame
   std::optional<LidarMapSummary> lidar_map;
+  const BadInputLog& bad_input;
 };
 
 std::string MetricsJson(const RunFacts& f, const RunSummary& summary, const RunEvaluation& e) {
@@ -384,7 +395,8 @@ std::string MetricsJson(const RunFacts& f, const RunSummary& summary, const RunE
   for (size_t i = 0; i < f.stage_ms.size(); ++i) {
     json << (i ? ", " : "") << "\"" << f.stage_ms[i].first << "\": " << Num(f.stage_ms[i].second, 4);
   }
-  json << "},\n  \"lidar_map\": " << LidarMapJson(f.lidar_map);
+  json << "},\n  \"lidar_map\": " << LidarMapJson(f.lidar_map)
+       << ",\n  \"bad_input\": " << f.bad_input.ToJson();
   if (e.loops) json << ",\n  \"loop_evaluation\": " << eval::ToJson(*e.loops);
   if (e.ev) json << ",\n  \"evaluation\": " << eval::ToJson(*e.ev);
   json << "\n}\n";
@@ -433,6 +445,8 @@ std::string ReportHtml(const RunFacts& f, const RunSummary& summary, const RunEv
        LoopEventsCell(e.loops)},
       {"registered LiDAR map; distance to the reference-pose map, median / 95 % (m)",
        LidarMapCell(f.lidar_map)},
+      {"bad input items (dataset.on_bad_frame; named in metrics.json and run.log)",
+       std::to_string(f.bad_input.size())},
       {"wall time (s), fps", Num(summary.wall_s, 4) + ", " + Num(summary.fps, 4)},
       {"peak memory (MB)", Num(PeakRssMb(), 4)}};
   rin.stage_ms = f.stage_ms;
@@ -474,8 +488,11 @@ RunSummary RunSlam(const RunRequest& request) {
                 dataset.calibration().ccp_path.string());
 
   SlamSystem slam(options, dataset.cam_from_lidar());
+  BadInputLog bad(options.dataset.on_bad_frame == "skip");
+  bad.AddAll(dataset.skipped_at_open());
   const std::optional<EgoVehicle> ego = MaskEgoVehicle(options, out, &slam);
-  TrackSequence(dataset, options.output.progress, wall, &slam);
+  TrackSequence(dataset, options.output.progress, wall, &slam, &bad);
+  bad.LogSummary();
 
   const SlamStats& st = slam.stats();
   const io::Trajectory est = ToTrajectory(slam.Trajectory());
@@ -513,7 +530,8 @@ RunSummary RunSlam(const RunRequest& request) {
                         {"loop", st.total_ms.loop / n}},
                        st.sum_or_fraction / n,
                        WriteLidarMaps(out, options, dataset, est, evaluation, out_from_world,
-                                      ego ? EgoUsable(*ego) : cv::Mat())};
+                                      ego ? EgoUsable(*ego) : cv::Mat()),
+                       bad};
   const std::string json = MetricsJson(facts, summary, evaluation);
   core::WriteFileAtomically(out.File("metrics.json"), [&](std::ostream& o) { o << json; });
   if (evaluation.ev && options.output.write_report) {

@@ -1,11 +1,34 @@
 #include "hdpv/pipeline/run_output.h"
 
+#include <signal.h>
 #include <unistd.h>
+
+#include <cerrno>
 
 #include "hdpv/core/error.h"
 
 namespace hdpv::pipeline {
 namespace fs = std::filesystem;
+
+namespace {
+
+// "<dir>.partial-<pid>" folders of runs that were killed (SIGKILL, power
+// loss): their process is gone, so nothing will finish or remove them.
+void RemoveStaleStaging(const fs::path& dir) {
+  const fs::path parent = dir.has_parent_path() ? dir.parent_path() : fs::path(".");
+  const std::string prefix = dir.filename().string() + ".partial-";
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(parent, ec)) {
+    const std::string name = e.path().filename().string();
+    if (name.rfind(prefix, 0) != 0) continue;
+    const std::string pid = name.substr(prefix.size());
+    if (pid.empty() || pid.find_first_not_of("0123456789") != std::string::npos) continue;
+    if (::kill(static_cast<pid_t>(std::stol(pid)), 0) == 0 || errno != ESRCH) continue;  // still running
+    fs::remove_all(e.path(), ec);
+  }
+}
+
+}  // namespace
 
 RunOutput::RunOutput(fs::path dir, bool overwrite) : dir_(std::move(dir)), overwrite_(overwrite) {
   std::error_code ec;
@@ -18,6 +41,7 @@ RunOutput::RunOutput(fs::path dir, bool overwrite) : dir_(std::move(dir)), overw
   const fs::path parent = dir_.has_parent_path() ? dir_.parent_path() : fs::path(".");
   fs::create_directories(parent, ec);
   if (ec) throw InputError(parent.string() + ": cannot create folder: " + ec.message());
+  RemoveStaleStaging(dir_);
   staging_ = dir_.string() + ".partial-" + std::to_string(::getpid());
   fs::remove_all(staging_, ec);
   fs::create_directories(staging_, ec);

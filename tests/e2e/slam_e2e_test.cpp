@@ -228,6 +228,137 @@ TEST(SlamE2E, UndecodableFrameIsSkippedAndCounted) {
   EXPECT_NE(Read(out / "run.log").find(images[10].filename().string()), std::string::npos);
 }
 
+// A copy of the CI sequence made of links, with the defects `kinds` holds:
+// "truncated" (scan 5 cut to 1001 bytes), "nan" (frame 2's scan all NaN),
+// "noscan" (frame 3's scans removed), "duplicate" (frame 5's row twice),
+// "badrow" (a word in frame 7's East column).
+fs::path BrokenCopy(const std::string& name, const std::vector<std::string>& kinds) {
+  auto has = [&](const char* k) { return std::find(kinds.begin(), kinds.end(), k) != kinds.end(); };
+  const fs::path seq = kWork / name;
+  fs::remove_all(seq);
+  fs::create_directories(seq / "LidarData");
+  fs::path gt_name;
+  for (const auto& e : fs::directory_iterator(Sequence())) {
+    const auto n = e.path().filename();
+    if (n == "LidarData") continue;
+    if (n.string().rfind("GroundTruth", 0) == 0) gt_name = n;
+    if (n == "PanoramicImages" || n == "depth_gt") fs::create_directory_symlink(e.path(), seq / n);
+    else fs::copy(e.path(), seq / n, fs::copy_options::recursive);
+  }
+  std::vector<std::string> lines;
+  {
+    std::istringstream in(Read(seq / gt_name));
+    for (std::string l; std::getline(in, l);) lines.push_back(l);
+  }
+  auto time_of = [&](size_t frame) {  // lines[0] is the header
+    std::istringstream row(lines[frame + 1]);
+    std::string tok;
+    for (int c = 0; c < 6; ++c) row >> tok;
+    return std::stod(tok);
+  };
+  const double t3 = time_of(3), t2 = time_of(2);
+  std::vector<fs::path> scans;
+  for (const auto& e : fs::directory_iterator(Sequence() / "LidarData")) scans.push_back(e.path());
+  std::sort(scans.begin(), scans.end());
+  // The NaN scan is the one frame 2 is paired with (the nearest), so the run reads it.
+  size_t nearest2 = 0;
+  for (size_t i = 0; i < scans.size(); ++i) {
+    if (std::abs(std::stod(scans[i].stem().string()) * 1e-9 - t2) <
+        std::abs(std::stod(scans[nearest2].stem().string()) * 1e-9 - t2))
+      nearest2 = i;
+  }
+  for (size_t i = 0; i < scans.size(); ++i) {
+    const fs::path dst = seq / "LidarData" / scans[i].filename();
+    const double t = std::stod(scans[i].stem().string()) * 1e-9;
+    if (has("noscan") && std::abs(t - t3) < 0.25) continue;
+    if (has("truncated") && i == 5) {
+      std::ofstream(dst, std::ios::binary) << std::string(1001, '\1');
+    } else if (has("nan") && i == nearest2) {
+      const float nan = std::nanf("");
+      std::ofstream o(dst, std::ios::binary);
+      for (uintmax_t k = 0; k < fs::file_size(scans[i]) / 4; ++k) o.write(reinterpret_cast<const char*>(&nan), 4);
+    } else {
+      fs::create_symlink(scans[i], dst);
+    }
+  }
+  if (has("badrow")) {
+    std::istringstream row(lines[8]);
+    std::vector<std::string> tok((std::istream_iterator<std::string>(row)), std::istream_iterator<std::string>());
+    tok[8] = "east";
+    lines[8].clear();
+    for (const auto& t : tok) lines[8] += (lines[8].empty() ? "" : " ") + t;
+  }
+  if (has("duplicate")) lines.insert(lines.begin() + 7, lines[6]);
+  std::ofstream o(seq / gt_name);
+  for (const auto& l : lines) o << l << "\n";
+  return seq;
+}
+
+// dataset.on_bad_frame: skip leaves each broken item out, names it in
+// run.log and metrics.json, and the run completes.
+TEST(SlamE2E, BrokenInputIsLeftOutAndNamedUnderSkip) {
+  ASSERT_FALSE(Sequence().empty());
+  const fs::path seq = BrokenCopy("seq_broken", {"truncated", "nan", "noscan", "duplicate", "badrow"});
+  const fs::path out = kWork / "run_broken";
+  ASSERT_EQ(RunCmd(Slam(out, "--set dataset.last_frame=30", seq)), 0);
+  const std::string m = Read(out / "metrics.json"), log = Read(out / "run.log");
+  EXPECT_EQ(JsonNumber(m, "count"), 5) << m;
+  for (const char* what : {"not a multiple of 16", "non-finite records", "no LiDAR scan within",
+                           "does not follow the previous frame", "is not a number: 'east'"}) {
+    EXPECT_NE(m.find(what), std::string::npos) << what << "\n" << m;
+    EXPECT_NE(log.find(what), std::string::npos) << what;
+  }
+  // The unparseable row is gone before the selection of 31 rows (0..30),
+  // the duplicate after it: 30 frames.
+  EXPECT_EQ(JsonNumber(m, "frames"), 30);
+  EXPECT_NE(Read(out / "report.html").find("bad input"), std::string::npos);
+}
+
+// dataset.on_bad_frame: fail stops at the first broken item, names it, exits
+// 2 and writes nothing.
+TEST(SlamE2E, BrokenInputFailsUnderFail) {
+  ASSERT_FALSE(Sequence().empty());
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"truncated", "not a multiple of 16"},          {"nan", "non-finite records"},
+      {"noscan", "no LiDAR scan within"},             {"duplicate", "does not follow the previous frame"},
+      {"badrow", "is not a number: 'east'"}};
+  for (const auto& [kind, message] : cases) {
+    const fs::path seq = BrokenCopy("seq_fail_" + kind, {kind});
+    const fs::path out = kWork / ("run_fail_" + kind), err = kWork / ("run_fail_" + kind + ".txt");
+    fs::remove_all(out);
+    EXPECT_EQ(RunCmd(Slam(out, "--set dataset.last_frame=30 --set dataset.on_bad_frame=fail", seq) + " 2>" +
+                     err.string()),
+              2)
+        << kind;
+    const std::string text = Read(err);
+    EXPECT_NE(text.find(message), std::string::npos) << kind << ": " << text;
+    // A row the parser cannot read is named by file and line, like any other.
+    if (kind != "badrow") EXPECT_NE(text.find("on_bad_frame is fail"), std::string::npos) << kind << ": " << text;
+    EXPECT_FALSE(fs::exists(out)) << kind;
+    for (const auto& e : fs::directory_iterator(kWork))
+      EXPECT_EQ(e.path().filename().string().find("run_fail_" + kind + ".partial"), std::string::npos);
+  }
+}
+
+// SIGINT / SIGTERM stop the run between frames: exit 128 + signal, a line
+// saying so, no output folder and no staging folder left.
+TEST(SlamE2E, SignalStopsCleanly) {
+  ASSERT_FALSE(Sequence().empty());
+  for (const auto& [sig, code] : {std::pair<const char*, int>{"INT", 130}, {"TERM", 143}}) {
+    const fs::path out = kWork / (std::string("run_signal_") + sig), err = kWork / (std::string("signal_") + sig + ".txt");
+    fs::remove_all(out);
+    // Started in the background, signalled once it is past the ego-vehicle search.
+    const std::string cmd = "(" + Slam(out) + " 2>" + err.string() + " & pid=$!; sleep 4; kill -" + sig +
+                            " $pid; wait $pid)";
+    EXPECT_EQ(RunCmd(cmd), code) << sig;
+    const std::string text = Read(err);
+    EXPECT_NE(text.find(std::string("stopped by SIG") + sig), std::string::npos) << text;
+    EXPECT_FALSE(fs::exists(out));
+    for (const auto& e : fs::directory_iterator(kWork))
+      EXPECT_EQ(e.path().filename().string().find(std::string("run_signal_") + sig + ".partial"), std::string::npos);
+  }
+}
+
 TEST(SlamE2E, GroundTruthDepthNeedsDepthGtAndRunsWithIt) {
   ASSERT_FALSE(Sequence().empty());
   const fs::path seq = kWork / "seq_nodepth";

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <tuple>
+
 #include <cmath>
 #include <fstream>
 #include <opencv2/imgcodecs.hpp>
@@ -244,18 +246,28 @@ TEST(YutoDataset, MissingFoldersAndFilesAreNamed) {
   EXPECT_CONTAINS(ExpectInputError([&] { YutoDataset::Open(o); }), "/nonexistent/hdpv/seq");
 }
 
+// on_bad_frame = fail: a truncated or misnamed scan stops Open, naming it;
+// skip (the default): Open leaves it out and lists it.
 TEST(YutoDataset, BadScansAndCalibrationFailAtOpen) {
-  {
+  for (const auto& [name, bytes, reason] :
+       {std::tuple<const char*, size_t, const char*>{"LidarData/12345.bin", 17, "multiple of 16"},
+        {"LidarData/scan_a.bin", 16, "not an integer timestamp"}}) {
     Sequence seq;
-    seq.WriteFile("LidarData/12345.bin", std::string(17, '\0'));
-    const std::string msg = ExpectInputError([&] { YutoDataset::Open(seq.Options()); });
-    EXPECT_CONTAINS(msg, "12345.bin");
-    EXPECT_CONTAINS(msg, "multiple of 16");
-  }
-  {
-    Sequence seq;
-    seq.WriteFile("LidarData/scan_a.bin", std::string(16, '\0'));
-    EXPECT_CONTAINS(ExpectInputError([&] { YutoDataset::Open(seq.Options()); }), "scan_a.bin");
+    seq.WriteFile(name, std::string(bytes, '\0'));
+    DatasetOptions o = seq.Options();
+    o.on_bad_frame = "fail";
+    const std::string msg = ExpectInputError([&] { YutoDataset::Open(o); });
+    EXPECT_CONTAINS(msg, std::filesystem::path(name).filename().string());
+    EXPECT_CONTAINS(msg, reason);
+    EXPECT_CONTAINS(msg, "on_bad_frame");
+    o.on_bad_frame = "skip";
+    const YutoDataset d = YutoDataset::Open(o);
+    EXPECT_EQ(d.NumScans(), 6u) << name;  // the fixture's own scans
+    bool listed = false;
+    for (const SkippedInput& s : d.skipped_at_open())
+      listed = listed || (s.item.find(std::filesystem::path(name).filename().string()) != std::string::npos &&
+                          s.reason.find(reason) != std::string::npos);
+    EXPECT_TRUE(listed) << name;
   }
   {
     Sequence seq;

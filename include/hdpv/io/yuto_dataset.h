@@ -33,6 +33,14 @@ struct DatasetOptions {
   int first_frame = 0;
   int last_frame = -1;                // inclusive; -1 = to the end
   int frame_step = 1;
+  // Input broken in the middle of a sequence (a ground-truth row that cannot
+  // be parsed, duplicated or non-monotonic timestamps, a truncated or
+  // misnamed scan, a frame without a scan, an image that cannot be decoded,
+  // non-finite scan records): "skip" names it in the log, counts it in
+  // metrics.json and goes on without it; "fail" stops with an InputError
+  // naming it. What makes the whole run meaningless (no calibration, no
+  // images, no rows) fails either way.
+  std::string on_bad_frame = "skip";
 
   template <class V>
   void VisitFields(V& v) {
@@ -48,6 +56,7 @@ struct DatasetOptions {
     v.Field("first_frame", first_frame, "first frame index used");
     v.Field("last_frame", last_frame, "last frame index used (inclusive), -1 = end");
     v.Field("frame_step", frame_step, "use every n-th frame");
+    v.Field("on_bad_frame", on_bad_frame, "skip | fail: broken input in the middle of a sequence");
   }
   void Check() const;
 };
@@ -62,11 +71,18 @@ struct GroundTruthRow {
   int img_h = 0, img_w = 0;
 };
 
+// An input item left out under dataset.on_bad_frame = skip.
+struct SkippedInput {
+  std::string item;    // file, or file:line
+  std::string reason;
+};
+
 // Parses the whole file; InputError "<file>:<line>: ..." on a bad row (column
 // count other than 16, a non-numeric value in a column we use) or when it has
-// no rows. The first line is skipped when it is a header (first token not a
+// no rows. With `skipped`, a bad row is appended there and left out instead. The first line is skipped when it is a header (first token not a
 // number). Columns Cam, CamImNm, Rotate, Error and Index are not interpreted.
-std::vector<GroundTruthRow> ReadGroundTruth(const std::filesystem::path& file);
+std::vector<GroundTruthRow> ReadGroundTruth(const std::filesystem::path& file,
+                                            std::vector<SkippedInput>* skipped = nullptr);
 // Writes rows in the same 16-column layout (header line, Filename = stem + ".tif",
 // uninterpreted columns 0), atomically. For the simulator and tests.
 void WriteGroundTruth(const std::filesystem::path& file, const std::vector<GroundTruthRow>& rows);
@@ -147,6 +163,9 @@ class YutoDataset {
   size_t NumScans() const;
   std::int64_t scan_timestamp_ns(size_t k) const;
   std::filesystem::path scan_path(size_t k) const;
+  // What Open left out under on_bad_frame = skip (ground-truth rows, scans,
+  // frames without a scan), in the order found.
+  const std::vector<SkippedInput>& skipped_at_open() const;
 
   // Loads frame i. Returns nullopt and fills *error (naming the file) when its
   // image is missing, cannot be decoded or has another size than the sequence:
