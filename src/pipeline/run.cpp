@@ -16,6 +16,7 @@
 #include "hdpv/eval/loop_eval.h"
 #include "hdpv/io/trajectory.h"
 #include "hdpv/pipeline/ego_vehicle.h"
+#include "hdpv/pipeline/frame_snapshot.h"
 #include "hdpv/pipeline/report.h"
 #include "hdpv/pipeline/run_output.h"
 #include "hdpv/pipeline/slam_system.h"
@@ -112,6 +113,7 @@ void MarkReobserved(const mapping::Map& map, int min_shared, eval::LoopEvalResul
 void TrackSequence(const io::YutoDataset& dataset, bool show_progress, const core::Stopwatch& wall,
                    SlamSystem* slam) {
   core::Progress progress("hdpv_slam", dataset.size(), show_progress);
+  slam->SetSnapshotFrames(SnapshotFrames(dataset.size()));
   const std::vector<double> stamps = dataset.Timestamps();
   for (size_t i = 0; i < dataset.size(); ++i) {
     core::Stopwatch load;

@@ -1,5 +1,6 @@
 #include "hdpv/pipeline/slam_system.h"
 
+#include <algorithm>
 #include <opencv2/imgproc.hpp>
 
 #include "hdpv/core/logging.h"
@@ -56,7 +57,8 @@ geometry::Rigid3d SlamSystem::PredictPose(double t, Vec6* velocity) const {
   return geometry::Rigid3d::Exp(*velocity * (t - last_->first)) * last_->second;
 }
 
-mapping::Keyframe SlamSystem::MakeFrame(const io::Frame& frame, const Vec6& velocity, StageTimes* times) {
+mapping::Keyframe SlamSystem::MakeFrame(const io::Frame& frame, const Vec6& velocity, StageTimes* times,
+                                        FrameDepthImages* images) {
   core::Stopwatch sw;
   const geometry::EquirectCamera camera(frame.image.cols, frame.image.rows);
   std::vector<depth::ScanInput> scans;
@@ -82,6 +84,8 @@ mapping::Keyframe SlamSystem::MakeFrame(const io::Frame& frame, const Vec6& velo
     depth::OverwriteWithGroundTruth(frame.depth_gt, &dense);
   }
   times->depth = sw.ElapsedMs();
+  images->sparse_range = sparse.range;
+  images->dense = dense;
 
   sw.Reset();
   features::FrameFeatures f = extractor_.Extract(frame.image);
@@ -103,6 +107,31 @@ mapping::Keyframe SlamSystem::MakeFrame(const io::Frame& frame, const Vec6& velo
   stats_.sum_or_fraction += kf.uv.empty() ? 0.0 : static_cast<double>(with_range) / kf.uv.size();
   times->features = sw.ElapsedMs();
   return kf;
+}
+
+void SlamSystem::RecordFeatureDepth(const mapping::Keyframe& frame, const FrameDepthImages& images,
+                                    const cv::Mat& image, bool tracked, FrameRecord* record) {
+  const size_t n = frame.uv.size();
+  std::vector<bool> matched(n, false), triangulated(n, false);
+  for (size_t i = 0; tracked && i < n; ++i) {
+    if (!frame.landmarks[i].Valid()) continue;
+    matched[i] = true;
+    const mapping::Landmark* lm = map_.FindLandmark(frame.landmarks[i]);
+    triangulated[i] = lm && lm->origin == mapping::LandmarkOrigin::kTriangulation;
+  }
+  const std::vector<FeatureDepth> kinds =
+      ClassifyFeatureDepth(frame.uv, frame.ranges, triangulated, images.sparse_range);
+  record->features = static_cast<int>(n);
+  record->depth = CountFeatureDepth(kinds);
+  if (std::find(snapshot_frames_.begin(), snapshot_frames_.end(), record->id.value) ==
+      snapshot_frames_.end()) {
+    return;
+  }
+  FrameSnapshot snap =
+      MakeFrameSnapshot(image, images, extractor_.Mask(image.cols, image.rows), frame.uv, kinds, matched);
+  snap.frame = static_cast<int>(record->id.value);
+  snap.timestamp_s = record->timestamp_s;
+  snapshots_.push_back(std::move(snap));
 }
 
 void SlamSystem::MeasureUp(const cv::Mat& image, mapping::Keyframe* kf) {
@@ -261,12 +290,15 @@ void SlamSystem::ProcessFrame(const io::Frame& frame, double load_ms) {
 
   Vec6 velocity;
   const geometry::Rigid3d predicted = PredictPose(frame.timestamp_s, &velocity);
-  mapping::Keyframe current = MakeFrame(frame, velocity, &times);
+  FrameDepthImages images;
+  mapping::Keyframe current = MakeFrame(frame, velocity, &times, &images);
   current.cam_from_world = predicted;
   record.cam_from_world = predicted;
 
   core::Stopwatch sw;
   if (!initialised_) {
+    RecordFeatureDepth(current, images, frame.image, false, &record);
+    sw.Reset();
     if (!Initialise(std::move(current), frame.image, &record)) {
       record.state = FrameState::kLost;
       ++stats_.frames_lost;
@@ -284,6 +316,7 @@ void SlamSystem::ProcessFrame(const io::Frame& frame, double load_ms) {
                     tr.competing_guess_won ? ", more than the constant-velocity guess" : "");
     }
     times.tracking = sw.ElapsedMs();
+    RecordFeatureDepth(current, images, frame.image, tr.ok, &record);
     record.inliers = tr.inliers;
     if (tr.ok) stats_.tracking_rejected += static_cast<size_t>(std::max(0, tr.matches - tr.inliers));
     HDPV_LOG_DEBUG("frame {}: {} matches, {} inliers{}", frame.index, tr.matches, tr.inliers,
@@ -313,8 +346,12 @@ void SlamSystem::ProcessFrame(const io::Frame& frame, double load_ms) {
         assoc[i].bearing = current.bearings[i];
         assoc[i].range_m = current.ranges[i];
       }
-      stats_.association += tracking::AssociateDepth(options_.depth_association, record.id,
-                                                     current.cam_from_world.Inverse(), assoc, &map_);
+      const tracking::DepthAssociationStats association = tracking::AssociateDepth(
+          options_.depth_association, record.id, current.cam_from_world.Inverse(), assoc, &map_);
+      stats_.association += association;
+      record.association_a = static_cast<int>(association.updated_policy_a);
+      record.association_b = static_cast<int>(association.updated_policy_b);
+      record.association_refused = static_cast<int>(association.beyond_theta);
       times.association = sw.ElapsedMs();
       ++frames_since_keyframe_;
       record.reference = reference_;
@@ -334,6 +371,7 @@ void SlamSystem::ProcessFrame(const io::Frame& frame, double load_ms) {
     last_ = std::make_pair(frame.timestamp_s, record.cam_from_world);
   }
   stats_.total_ms += times;
+  record.times = times;
   records_.push_back(record);
 }
 

@@ -12,12 +12,19 @@
 #include "hdpv/io/yuto_dataset.h"
 #include "hdpv/loop/loop_closer.h"
 #include "hdpv/mapping/map.h"
+#include "hdpv/pipeline/frame_snapshot.h"
 #include "hdpv/pipeline/options.h"
 #include "hdpv/tracking/tracker.h"
 
 namespace hdpv::pipeline {
 
 enum class FrameState { kTracked, kInitialised, kLost, kSkipped };
+
+// Milliseconds of each stage (of one frame, or summed over frames).
+struct StageTimes {
+  double load = 0, depth = 0, features = 0, tracking = 0, association = 0, mapping = 0, loop = 0;
+  StageTimes& operator+=(const StageTimes& o);
+};
 
 // What is kept per frame: the pose relative to its reference keyframe, so
 // later keyframe corrections (BA, loop closing) carry over to every frame.
@@ -30,12 +37,11 @@ struct FrameRecord {
   geometry::Rigid3d cam_from_world;      // at tracking time (fallback)
   int inliers = 0;
   bool keyframe = false;
-};
-
-// Mean milliseconds per frame of each stage.
-struct StageTimes {
-  double load = 0, depth = 0, features = 0, tracking = 0, association = 0, mapping = 0, loop = 0;
-  StageTimes& operator+=(const StageTimes& o);
+  // For the report only; nothing reads these back.
+  int features = 0;
+  FeatureDepthCounts depth;  // where the features' depth came from (FeatureDepth)
+  int association_a = 0, association_b = 0, association_refused = 0;  // Algorithm 1 on this frame
+  StageTimes times;
 };
 
 // Total milliseconds of each keyframe-mapping sub-stage.
@@ -84,13 +90,21 @@ class SlamSystem {
   };
   const std::vector<LoopRecord>& loop_records() const { return loop_records_; }
 
+  // Frames (FrameRecord::id) whose FrameSnapshot is kept for the report.
+  void SetSnapshotFrames(std::vector<size_t> frames) { snapshot_frames_ = std::move(frames); }
+  const std::vector<FrameSnapshot>& snapshots() const { return snapshots_; }
+
   // world_from_cam of every tracked frame, with the current keyframe poses.
   std::vector<std::pair<double, geometry::Rigid3d>> Trajectory() const;
 
  private:
   geometry::Rigid3d PredictPose(double t, Eigen::Matrix<double, 6, 1>* velocity) const;
   mapping::Keyframe MakeFrame(const io::Frame& frame, const Eigen::Matrix<double, 6, 1>& velocity,
-                              StageTimes* times);
+                              StageTimes* times, FrameDepthImages* images);
+  // The features' depth sources into the record, and the snapshot when the
+  // frame is one of snapshot_frames_; tracked: the frame's landmarks are matches.
+  void RecordFeatureDepth(const mapping::Keyframe& frame, const FrameDepthImages& images,
+                          const cv::Mat& image, bool tracked, FrameRecord* record);
   bool Initialise(mapping::Keyframe frame, const cv::Mat& image, FrameRecord* record);
   void InsertKeyframe(mapping::Keyframe frame, FrameRecord* record);
   // Up direction of a keyframe-to-be from its image (mapping.up_prior).
@@ -107,6 +121,8 @@ class SlamSystem {
   std::vector<LandmarkId> recent_landmarks_;
   std::vector<FrameRecord> records_;
   std::vector<LoopRecord> loop_records_;
+  std::vector<size_t> snapshot_frames_;
+  std::vector<FrameSnapshot> snapshots_;
   SlamStats stats_;
   KeyframeId reference_;
   int frames_since_keyframe_ = 0;
