@@ -265,19 +265,77 @@ std::string LoopEventsCell(const std::optional<eval::LoopEvalResult>& loops) {
          kind(eval::RevisitKind::kCrossing) + ", " + std::to_string(loops->FalseClosures());
 }
 
+// The estimate paired with the reference as EvaluateRun paired it (same
+// association, so pair k has ate.errors[k]), after the ATE alignment.
+std::vector<ReportInput::PathPoint> ReportPath(const SlamOptions& options, const RunEvaluation& e,
+                                               const io::Trajectory& est) {
+  const auto pairs = io::AssociateByTime(e.gt, est, options.evaluation.association);
+  std::vector<ReportInput::PathPoint> path;
+  if (pairs.size() != e.ev->ate.errors.size() || pairs.size() != e.ev->path_distance_m.size()) return path;
+  for (size_t k = 0; k < pairs.size(); ++k) {
+    ReportInput::PathPoint p;
+    p.frame = static_cast<int>(pairs[k].first);  // the reference poses are indexed by frame
+    p.distance_m = e.ev->path_distance_m[k];
+    p.error_m = e.ev->ate.errors[k];
+    p.estimate = e.ev->ate.gt_from_est * est[pairs[k].second].world_from_cam.translation;
+    path.push_back(p);
+  }
+  return path;
+}
+
+// Per-frame series, loops, keyframes and map points of the run for the report.
+void ReportRunRecords(const SlamSystem& slam, const geometry::Sim3d& gt_from_est, ReportInput* rin) {
+  rin->stage_names = {"load", "depth", "features", "tracking", "association", "mapping", "loop"};
+  for (const FrameRecord& r : slam.records()) {
+    ReportInput::Frame f;
+    f.frame = static_cast<int>(r.id.value);
+    f.state = r.state == FrameState::kTracked       ? 't'
+              : r.state == FrameState::kInitialised ? 'i'
+              : r.state == FrameState::kLost        ? 'l'
+                                                    : 's';
+    f.keyframe = r.keyframe;
+    f.inliers = r.inliers;
+    f.features = r.features;
+    f.depth = r.depth;
+    f.association_a = r.association_a;
+    f.association_b = r.association_b;
+    f.association_refused = r.association_refused;
+    const StageTimes& t = r.times;
+    f.stage_ms = {t.load, t.depth, t.features, t.tracking, t.association, t.mapping, t.loop};
+    rin->frames.push_back(std::move(f));
+  }
+  for (const auto& [id, kf] : slam.map().keyframes())
+    rin->keyframe_frames.push_back(static_cast<int>(kf.frame.value));
+  std::sort(rin->keyframe_frames.begin(), rin->keyframe_frames.end());
+  for (const auto& l : slam.loop_records()) {
+    rin->loops.push_back({l.query_frame, l.candidate_frame, l.result.closed, l.result.bow_score,
+                          l.result.inliers, l.result.pose_inliers, l.result.structure_inliers,
+                          l.result.correction_m, l.result.reason});
+  }
+  rin->map_points.reserve(slam.map().NumLandmarks());
+  for (const auto& [id, lm] : slam.map().landmarks()) {
+    const Eigen::Vector3d p = gt_from_est * lm.p_in_world;
+    using P = ReportInput::Provenance;
+    const P provenance = lm.modified_by_depth                                   ? P::kMovedByDepth
+                         : lm.origin == mapping::LandmarkOrigin::kTriangulation ? P::kTriangulated
+                                                                                : P::kDepth;
+    rin->map_points.push_back({static_cast<float>(p.x()), static_cast<float>(p.y()), provenance});
+  }
+  rin->snapshots = slam.snapshots();
+}
+
 std::string ReportHtml(const RunFacts& f, const RunSummary& summary, const RunEvaluation& e,
                        const io::Trajectory& est, const std::string& config_yaml) {
   const SlamStats& st = f.slam.stats();
   const auto& a = st.association;
   ReportInput rin;
   rin.title = "hdpv_slam — " + f.options.dataset.path;
-  rin.ground_truth = e.gt;
-  for (const auto& p : est) {
-    const geometry::Sim3d& s = e.ev->ate.gt_from_est;
-    geometry::Rigid3d w(p.world_from_cam.rotation, s * p.world_from_cam.translation);
-    rin.estimate_aligned.push_back({p.t, w});
-  }
+  for (const auto& p : e.gt) rin.ground_truth.push_back(p.world_from_cam.translation);
+  rin.path = ReportPath(f.options, e, est);
+  rin.alignment = f.options.evaluation.align;
   rin.evaluation = *e.ev;
+  rin.theta_m = f.options.depth_association.enabled ? f.options.depth_association.theta_m : 0.0;
+  ReportRunRecords(f.slam, e.ev->ate.gt_from_est, &rin);
   rin.metrics = {
       {"ATE RMSE (m)", Num(summary.ate_rmse_m, 4)},
       {"RTE (%)", Num(summary.rte_percent, 4)},
