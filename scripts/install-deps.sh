@@ -9,6 +9,7 @@ PACKAGES=(
   libpcl-dev libyaml-cpp-dev libtinyxml2-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   libembree-dev libtbb-dev libcli11-dev libspdlog-dev libnanoflann-dev
+  chromium python3-matplotlib
 )
 
 missing=()

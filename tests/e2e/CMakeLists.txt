@@ -10,3 +10,15 @@ if(TARGET hdpv_slam AND TARGET hdpv_sim_app)
   endif()
   target_compile_definitions(hdpv_e2e_tests PRIVATE HDPV_E2E_WORK_DIR="${CMAKE_BINARY_DIR}/e2e")
 endif()
+
+# report.html in headless Chromium: no script error, every plot drawn
+# (report_browser_test.sh; skipped when Chromium is not installed).
+if(TARGET hdpv_slam AND TARGET hdpv_sim_app)
+  set(HDPV_BROWSER_TEST_ARGS ${CMAKE_BINARY_DIR}/bin ${CMAKE_BINARY_DIR}/e2e/browser)
+  if(TARGET hdpv_pipeline_tests)
+    list(APPEND HDPV_BROWSER_TEST_ARGS $<TARGET_FILE:hdpv_pipeline_tests>)
+  endif()
+  add_test(NAME hdpv_report_browser_test
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/report_browser_test.sh ${HDPV_BROWSER_TEST_ARGS})
+  set_tests_properties(hdpv_report_browser_test PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600 LABELS e2e)
+endif()
