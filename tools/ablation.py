@@ -7,7 +7,9 @@ skipped; hdpv_slam writes its output folder atomically), and can print its job
 list for a cluster scheduler (one shell command per line, e.g. for GNU parallel
 or a Slurm job array running `--run-job INDEX`). Collects metrics.json files
 into results.csv, table.md shaped like the paper's Table I, plot_<seq>.png
-(ATE and RTE against theta for each densifier) and report.html.
+(ATE, RTE and RRE against theta for each densifier) and report.html (per
+sequence the Table I grid, theta x densifier, linking each run's report, and
+its plot).
 
 Uses only the Python standard library, plus Debian's python3-matplotlib for
 the plot.
@@ -160,7 +162,7 @@ def collect(a, jobs):
         f.write("\n".join(md) + "\n")
     os.replace(tmp, os.path.join(a.out, "table.md"))
     plots = plot(a, rows)
-    write_html(a, md, plots)
+    write_html(a, md, plots, rows)
     return rows
 
 
@@ -171,22 +173,25 @@ def plot(a, rows):
         import matplotlib.pyplot as plt
     except ImportError:
         print("ablation: python3-matplotlib not installed, no plot written", file=sys.stderr)
-        return []
-    out = []
+        return {}
+    out = {}
+    panels = (("ate_m", "ATE (m)"), ("rte_percent", "RTE (%)"), ("rre_deg_per_m", "RRE (°/m)"))
     for seq in sorted({r["sequence"] for r in rows}):
-        fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+        fig, axes = plt.subplots(1, 3, figsize=(13, 3.8))
         for dens in a.densifier_list:
-            rs = [r for r in rows if r["sequence"] == seq and r["densifier"] == dens and r["theta"] != "off"
-                  and r["ate_m"] is not None]
-            rs.sort(key=lambda r: float(r["theta"]))
-            off = [r for r in rows if r["sequence"] == seq and r["densifier"] == dens and r["theta"] == "off"]
-            for ax, key, label in ((axes[0], "ate_m", "ATE (m)"), (axes[1], "rte_percent", "RTE (%)")):
-                line, = ax.plot([float(r["theta"]) for r in rs], [r[key] for r in rs], "o-", label=dens)
-                if off and off[0][key] is not None:
-                    ax.axhline(off[0][key], color=line.get_color(), ls="--", lw=1, label=f"{dens}, no association")
-                ax.set_xlabel("θ (m)")
-                ax.set_ylabel(label)
-                ax.grid(alpha=0.3)
+            for loop in a.loop_list:
+                sel = [r for r in rows if r["sequence"] == seq and r["densifier"] == dens and r["loop_closing"] == loop]
+                rs = sorted((r for r in sel if r["theta"] != "off" and r["ate_m"] is not None),
+                            key=lambda r: float(r["theta"]))
+                off = [r for r in sel if r["theta"] == "off"]
+                name = dens if len(a.loop_list) == 1 else f"{dens}, loop {loop}"
+                for ax, (key, label) in zip(axes, panels):
+                    line, = ax.plot([float(r["theta"]) for r in rs], [r[key] for r in rs], "o-", label=name)
+                    if off and off[0][key] is not None:
+                        ax.axhline(off[0][key], color=line.get_color(), ls="--", lw=1, label=f"{name}, no association")
+                    ax.set_xlabel("θ (m)")
+                    ax.set_ylabel(label)
+                    ax.grid(alpha=0.3)
         axes[0].legend(fontsize=8)
         fig.suptitle(f"Depth association threshold sweep — {seq}")
         fig.tight_layout()
@@ -194,24 +199,71 @@ def plot(a, rows):
         fig.savefig(path + ".tmp.png", dpi=100)
         os.replace(path + ".tmp.png", path)
         plt.close(fig)
-        out.append(path)
+        out[seq] = path
     return out
 
 
-def write_html(a, md, plots):
-    rows = [l.strip("|").split("|") for l in md[2:]]
+NAMES = {"interp": "bi-interpolation", "panodars": "depth estimation module (PanoDARS)"}
+METRICS = (("ate_m", "ATE (m)", 2), ("rte_percent", "RTE (%)", 2), ("rre_deg_per_m", "RRE (°/m)", 4))
+
+
+def grid_html(a, rows, seq, loop):
+    """Table I for one sequence: a row per θ, ATE / RTE / RRE per densifier; the best of each metric in bold."""
+    sel = [r for r in rows if r["sequence"] == seq and r["loop_closing"] == loop]
+    if not sel:
+        return ""
+    thetas = [theta_label(t) for t in a.theta_list]
+    best = {k: min((r[k] for r in sel if r[k] is not None), default=None) for k, _, _ in METRICS}
+    h = "<table class='grid'><tr><th rowspan='2'>θ (m)</th>"
+    h += "".join(f"<th colspan='3'>{html.escape(NAMES[d])}</th>" for d in a.densifier_list) + "</tr><tr>"
+    h += "".join(f"<th>{html.escape(label)}</th>" for _ in a.densifier_list for _, label, _ in METRICS) + "</tr>"
+    for t in thetas:
+        h += f"<tr><th>{'N/A (off)' if t == 'off' else t}</th>"
+        for d in a.densifier_list:
+            r = next((x for x in sel if x["densifier"] == d and x["theta"] == t), None)
+            for key, _, digits in METRICS:
+                v = None if r is None else r[key]
+                if v is None:
+                    h += "<td class='na'>n/a</td>"
+                    continue
+                text = f"{v:.{digits}f}"
+                link = os.path.relpath(os.path.join(a.out, "runs", r["run"], "report.html"), a.out)
+                if os.path.isfile(os.path.join(a.out, link)):
+                    text = f"<a href='{html.escape(link)}' title='{html.escape(r['run'])}'>{text}</a>"
+                cls = " class='best'" if v == best[key] else ""
+                h += f"<td{cls}>{text}</td>"
+        h += "</tr>"
+    return h + "</table>"
+
+
+def write_html(a, md, plots, rows):
     head = [c.strip() for c in md[0].strip("|").split("|")]
-    t = "<table><tr>" + "".join(f"<th>{html.escape(h)}</th>" for h in head) + "</tr>"
-    for r in rows:
-        t += "<tr>" + "".join(f"<td>{html.escape(c.strip())}</td>" for c in r) + "</tr>"
-    t += "</table>"
-    imgs = ""
-    for p in plots:
-        with open(p, "rb") as f:
-            imgs += f'<p><img src="data:image/png;base64,{base64.b64encode(f.read()).decode()}"></p>'
-    doc = f"""<!doctype html><html><head><meta charset="utf-8"><title>hdpv ablation</title>
-<style>body{{font-family:sans-serif;margin:2em}}table{{border-collapse:collapse}}td,th{{border:1px solid #ccc;padding:4px 8px}}</style>
-</head><body><h1>hdpv ablation sweep</h1><p>config: {html.escape(a.config)}</p>{t}{imgs}</body></html>"""
+    flat = "<table><tr>" + "".join(f"<th>{html.escape(h)}</th>" for h in head) + "</tr>"
+    for line in md[2:]:
+        flat += "<tr>" + "".join(f"<td>{html.escape(c.strip())}</td>" for c in line.strip("|").split("|")) + "</tr>"
+    flat += "</table>"
+    body = ""
+    for seq in sorted({r["sequence"] for r in rows}):
+        body += f"<h2>{html.escape(seq)}</h2>"
+        for loop in a.loop_list:
+            if len(a.loop_list) > 1:
+                body += f"<h3>loop closing: {html.escape(loop)}</h3>"
+            body += grid_html(a, rows, seq, loop)
+        if seq in plots:
+            with open(plots[seq], "rb") as f:
+                b64 = base64.b64encode(f.read()).decode()
+            body += (f"<figure><img alt='sweep plot {html.escape(seq)}' src='data:image/png;base64,{b64}'>"
+                     "<figcaption>ATE, RTE and RRE against θ for each densifier; dashed: the same densifier "
+                     "without depth association.</figcaption></figure>")
+    doc = f"""<!doctype html><html lang="en"><head><meta charset="utf-8"><title>hdpv ablation</title>
+<style>body{{font:14px/1.45 system-ui,sans-serif;margin:0;color:#222}}main{{max-width:1340px;margin:0 auto;padding:8px 20px 40px}}
+table{{border-collapse:collapse;margin:6px 0 12px}}td,th{{border:1px solid #d0d0d0;padding:4px 10px;text-align:right}}
+th{{background:#f5f5f5;text-align:center}}td.best{{font-weight:700;background:#e6f4e6}}td.na{{color:#999}}
+td a{{color:inherit;text-decoration:none;border-bottom:1px dotted #888}}img{{max-width:100%}}
+figure{{margin:6px 0 18px}}figcaption{{font-size:12px;color:#555}}.cap{{color:#555;font-size:13px}}</style>
+</head><body><main><h1>hdpv ablation sweep (Table I)</h1>
+<p class='cap'>config: {html.escape(a.config)}; {len(rows)} runs. Each cell links to its run's report.html; the best
+value of each metric on a sequence is in bold.</p>{body}<h2>All runs</h2>{flat}</main></body></html>"""
     path = os.path.join(a.out, "report.html")
     with open(path + ".tmp", "w") as f:
         f.write(doc)

@@ -22,3 +22,8 @@ if(TARGET hdpv_slam AND TARGET hdpv_sim_app)
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/report_browser_test.sh ${HDPV_BROWSER_TEST_ARGS})
   set_tests_properties(hdpv_report_browser_test PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600 LABELS e2e)
 endif()
+
+# tools/ablation.py's report (Table I grid and plot) from a fabricated sweep.
+add_test(NAME hdpv_ablation_report_test
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/ablation_report_test.sh ${PROJECT_SOURCE_DIR})
+set_tests_properties(hdpv_ablation_report_test PROPERTIES TIMEOUT 300 LABELS e2e)
