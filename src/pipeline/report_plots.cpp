@@ -147,8 +147,13 @@ std::string TopView(const ReportInput& in) {
   plot.Raw("</g>");
   for (const bool closed : {false, true}) {
     plot.Raw(closed ? "<g class='t-loop'>" : "<g class='t-rej' style='display:none'>");
+    // Rejected candidates of a long run can number thousands: the first
+    // kMaxRejected are drawn (loops.csv and the table have all).
+    constexpr int kMaxRejected = 2000;
+    int drawn = 0;
     for (const auto& l : in.loops) {
-      if (l.closed != closed) continue;
+      if (l.closed != closed || (!closed && drawn >= kMaxRejected)) continue;
+      drawn += !closed;
       const auto* q = AtFrame(in.path, l.query_frame);
       const auto* c = AtFrame(in.path, l.candidate_frame);
       if (!q || !c) continue;
@@ -243,6 +248,7 @@ std::string PerLength(const ReportInput& in, bool rotation) {
     lengths.push_back(len);
     values.push_back(std::move(v));
   }
+  if (lengths.empty()) return "";
   double y_max = 0,
          spacing = lengths.size() > 1 ? std::numeric_limits<double>::infinity() : std::max(1.0, lengths[0]);
   for (size_t i = 0; i < lengths.size(); ++i) {
