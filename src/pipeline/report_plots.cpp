@@ -139,9 +139,18 @@ std::string TopView(const ReportInput& in) {
                        "' stroke-width='3' stroke-linejoin='round' stroke-linecap='round'");
   }
   plot.Raw("</g><g class='t-kf'>");
+  // Keyframes at least 10 px apart: on a long run every keyframe would merge
+  // into a dark line over the error colours.
   std::vector<Eigen::Vector2d> kfs;
+  int kf_total = 0;
   for (int f : in.keyframe_frames) {
-    if (const auto* p = AtFrame(in.path, f)) kfs.push_back(Xy(p->estimate));
+    const auto* p = AtFrame(in.path, f);
+    if (!p) continue;
+    ++kf_total;
+    const Eigen::Vector2d px(plot.Px(p->estimate.x()), plot.Py(p->estimate.y()));
+    if (!kfs.empty() && (Eigen::Vector2d(plot.Px(kfs.back().x()), plot.Py(kfs.back().y())) - px).norm() < 10)
+      continue;
+    kfs.push_back(Xy(p->estimate));
   }
   plot.Dots(kfs, "#222", 3.2);
   plot.Raw("</g>");
@@ -177,12 +186,16 @@ std::string TopView(const ReportInput& in) {
   plot.Axes("x (m, reference frame)", "y (m)");
   plot.ScaleBar();
   plot.ColourBar(0, max_error, "estimate's error (m)");
-  plot.Legend({{"ground truth", "#b4b4b4"},
-               {"estimate (aligned), coloured by error", svg::Hex(svg::Turbo(0.2))},
-               {"keyframes", "#222", svg::LegendEntry::kDot},
-               {"loop closed", kLoopColour},
-               {"rejected candidate", kRejectedColour, svg::LegendEntry::kDashed},
-               {"▲ start  □ end", "#fff", svg::LegendEntry::kBox}});
+  plot.Legend(
+      {{"ground truth", "#b4b4b4"},
+       {"estimate, coloured by error", svg::Hex(svg::Turbo(0.2))},
+       {kfs.size() < static_cast<size_t>(kf_total) ? "keyframes (" + std::to_string(kfs.size()) + " of " +
+                                                         std::to_string(kf_total) + ", ≥ 10 px apart)"
+                                                   : "keyframes",
+        "#222", svg::LegendEntry::kDot},
+       {"loop closed", kLoopColour},
+       {"rejected candidate", kRejectedColour, svg::LegendEntry::kDashed},
+       {"▲ start  □ end", "#fff", svg::LegendEntry::kBox}});
   return plot.Render();
 }
 
@@ -416,7 +429,9 @@ std::string MapView(const ReportInput& in) {
     pts[static_cast<int>(p.provenance)].emplace_back(p.x, p.y);
   }
   const char* colours[] = {kLidarColour, kTriangulatedColour, kMovedColour};
-  for (int k = 0; k < 3; ++k) {
+  // Triangulated points first: the most numerous and the noisiest, they
+  // would hide the depth points' facades.
+  for (int k : {1, 0, 2}) {
     plot.Raw("<g class='t-m" + std::to_string(k) + "'>");
     plot.Dots(pts[k], colours[k], 2.0);
     plot.Raw("</g>");
@@ -436,7 +451,8 @@ std::string MapView(const ReportInput& in) {
         svg::LegendEntry::kDot},
        {"trajectory", "#222"},
        {shown < in.map_points.size()
-            ? "every " + std::to_string(in.map_points.size() / std::max<size_t>(1, shown)) + "th point drawn"
+            ? "every " + std::to_string((in.map_points.size() + kMaxMapPoints - 1) / kMaxMapPoints) +
+                  "th point drawn"
             : "all points drawn",
         "#fff", svg::LegendEntry::kBox}});
   return plot.Render();
