@@ -19,8 +19,8 @@ enum class EgoPart : std::uint8_t { kNone = 0, kBand, kBody, kRack, kSensor };
 struct EgoShape {
   EgoPart part = EgoPart::kBody;
   bool cylinder = false;
-  Eigen::Vector3d lo, hi;           // box corners
-  Eigen::Vector3d c, a;             // cylinder centre and unit axis
+  Eigen::Vector3d lo = Eigen::Vector3d::Zero(), hi = Eigen::Vector3d::Zero();  // box corners
+  Eigen::Vector3d c = Eigen::Vector3d::Zero(), a = Eigen::Vector3d::UnitZ();  // cylinder centre and unit axis
   double radius = 0, half_length = 0;
 };
 

@@ -347,7 +347,7 @@ TEST(SimArtefacts, GlarePeaksAtTheSunAndFallsOffWithAngle) {
     const Eigen::Vector3d up = sun.cross(east).normalized();
     const Eigen::Vector3d t = std::cos(dir_deg * kDeg) * east + std::sin(dir_deg * kDeg) * up;
     const Eigen::Vector3d b = std::cos(deg * kDeg) * sun + std::sin(deg * kDeg) * t;
-    Eigen::Vector2d p;
+    Eigen::Vector2d p = Eigen::Vector2d::Zero();
     EXPECT_TRUE(cam.Project(b, &p));
     return img.at<cv::Vec3f>(static_cast<int>(p.y()), static_cast<int>(p.x()))[1];
   };
