@@ -21,5 +21,6 @@ echo "== hdpv demo: sample sequence =="
   --lengths 25,50,75,100,125,150
 echo "report:     $OUT/report.html"
 echo "metrics:    $OUT/metrics.json"
-echo "trajectory: $OUT/trajectory_tum.txt"
+echo "trajectory: $OUT/trajectory_tum.txt (and trajectory_kitti.txt)"
+echo "LiDAR map:  $OUT/map_lidar.ply (registered with the estimate; map_lidar_gt.ply with the reference poses)"
 echo "ego mask:   $OUT/ego_mask.png (the ego vehicle found in the panoramas; docs/real_traits.md)"
