@@ -86,6 +86,24 @@ TEST(GroundTruth, BadRowsNameFileAndLine) {
   EXPECT_CONTAINS(ExpectInputError([&] { ReadGroundTruth(t.path / "none.txt"); }), "none.txt");
 }
 
+// With a list to fill (dataset.on_bad_frame: skip), a bad row is named there
+// by file and line and left out; the good rows are read as before.
+TEST(GroundTruth, BadRowsAreListedWhenSkipping) {
+  TempDir t;
+  const fs::path f = t.Write("d.txt", std::string(kHeader) +
+                                          "1 0 1 0 0 10.0 1 a.tif 1 2 3 4 5 6 4000 8000\n"
+                                          "2 0 2 0 0 11.0 2 b.tif 1 2 x 4 5 6 4000 8000\n"
+                                          "3 0 3 0 0 12.0 3 c.tif 1 2 3 4 5 6 4000 8000\n");
+  std::vector<SkippedInput> skipped;
+  const std::vector<GroundTruthRow> rows = ReadGroundTruth(f, &skipped);
+  ASSERT_EQ(rows.size(), 2u);
+  EXPECT_EQ(rows[1].stem, "c");
+  ASSERT_EQ(skipped.size(), 1u);
+  EXPECT_EQ(skipped[0].item, f.string() + ":3");
+  EXPECT_CONTAINS(skipped[0].reason, "column 11 (Height) is not a number: 'x'");
+  EXPECT_CONTAINS(ExpectInputError([&] { ReadGroundTruth(f); }), f.string() + ":3:");
+}
+
 TEST(LidarScan, ReadsRecordsAndDropsNonFinite) {
   TempDir t;
   const float nan = std::numeric_limits<float>::quiet_NaN(), inf = std::numeric_limits<float>::infinity();
