@@ -295,8 +295,10 @@ std::vector<std::pair<KeyframeId, bool>> LoopCloser::DetectCandidates(const mapp
       return a.first > b.first || (a.first == b.first && a.second < b.second);
     });
     int added = 0;
-    for (const auto& [score, id] : near) {
+    for (const auto& [score, near_id] : near) {
       if (added >= options_.spatial_candidates) break;
+      // A copy: lambdas capture structured bindings only from C++20 (clang 14 refuses it).
+      const auto id = near_id;
       if (std::any_of(out.begin(), out.end(), [&](const auto& o) { return o.first == id; })) continue;
       out.emplace_back(id, true);
       if (!result->bow_score) result->bow_score = score;
