@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Installs the Debian 12 packages hdpv needs. Idempotent: quiet and quick when
 # everything is present. Needs root (or sudo) only when something is missing.
+#   --fuzz: also clang and its runtime (libFuzzer, sanitizers) for scripts/fuzz.sh.
 set -euo pipefail
 
 PACKAGES=(
@@ -10,6 +11,12 @@ PACKAGES=(
   libgtest-dev libgmock-dev libbenchmark-dev
   libembree-dev libtbb-dev libcli11-dev libspdlog-dev libnanoflann-dev
 )
+for arg in "$@"; do
+  case "$arg" in
+    --fuzz) PACKAGES+=(clang libclang-rt-14-dev) ;;
+    *) echo "install-deps: unknown option $arg" >&2; exit 2 ;;
+  esac
+done
 
 missing=()
 for p in "${PACKAGES[@]}"; do

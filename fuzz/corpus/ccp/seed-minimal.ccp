@@ -1,0 +1,1 @@
+<b><Camera><ID>Ladybug_CameraNo0</ID></Camera><Camera><ID>Ladybug_Center</ID><BoresightParameters><LeverArm><DX>0</DX><DY>0</DY><DZ>0.1</DZ></LeverArm><Rotation><EX>1</EX><EY>-1</EY><EZ>179</EZ></Rotation></BoresightParameters></Camera></b>

@@ -1,0 +1,13 @@
+// lidar.lcp (boost-serialisation XML through tinyxml2): io::ReadLidarCalibration.
+#include "fuzz_util.h"
+#include "hdpv/io/yuto_calibration.h"
+
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+  const auto path = hdpv::fuzz::WriteScratch("lidar.lcp", {reinterpret_cast<const char*>(data), size});
+  hdpv::fuzz::ExpectInputErrorOnly([&] {
+    hdpv::io::YutoCalibration c;
+    c.lidar = hdpv::io::ReadLidarCalibration(path);
+    (void)c.cam_from_lidar();
+  });
+  return 0;
+}
