@@ -98,6 +98,10 @@ struct VocabularyIo {
     const auto num_nodes = r.Get<std::uint32_t>("node count");
     const auto num_words = r.Get<std::uint32_t>("word count");
     if (num_nodes == 0) r.Fail("no nodes");
+    // Every word is a leaf: more words than nodes cannot be, and would size words_ from the header alone.
+    if (num_words > num_nodes) {
+      r.Fail(std::to_string(num_words) + " words but only " + std::to_string(num_nodes) + " nodes");
+    }
     if (r.remaining() != static_cast<size_t>(num_nodes) * 52) {
       r.Fail("expected " + std::to_string(num_nodes) + " nodes (" +
              std::to_string(static_cast<size_t>(num_nodes) * 52) + " bytes) after the header, found " +

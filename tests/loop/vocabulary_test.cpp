@@ -144,6 +144,41 @@ TEST(Vocabulary, LoadRejectsBadFilesNamingThem) {
   expect_input_error(TempPath("missing.voc"), "cannot open");
 }
 
+// Found by fuzz/vocabulary_fuzz (fuzz/corpus/vocabulary/oom-word-count): a
+// header claiming 3.6e9 words sized the word table (14 GB) before any check.
+TEST(Vocabulary, LoadRejectsMoreWordsThanNodesBeforeAllocating) {
+  const fs::path good = TempPath("words_good.voc");
+  testing::SmallVocabulary().Save(good);
+  std::string bytes = ReadBytes(good);
+  const std::uint32_t words = 0xd8000004u;
+  std::memcpy(&bytes[40], &words, 4);  // header: magic, version, k, L, iterations, seed, images, nodes, words
+  const fs::path bad = TempPath("words_bad.voc");
+  core::WriteFileAtomically(bad, [&](std::ostream& os) { os << bytes; });
+  try {
+    Vocabulary::Load(bad);
+    ADD_FAILURE() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("3623878660 words but only"), std::string::npos) << e.what();
+  }
+}
+
+// Every input kept in the fuzz corpus (seeds and findings) loads or is
+// refused with an InputError, and a loaded vocabulary can be used.
+TEST(Vocabulary, FuzzCorpusLoadsOrIsRefused) {
+  const fs::path dir = fs::path(HDPV_SOURCE_DIR) / "fuzz" / "corpus" / "vocabulary";
+  int files = 0;
+  for (const auto& entry : fs::directory_iterator(dir)) {
+    ++files;
+    try {
+      const Vocabulary v = Vocabulary::Load(entry.path());
+      BowVector bow;
+      v.Transform({Descriptor{}, Descriptor{~0ull, ~0ull, ~0ull, ~0ull}}, &bow);
+    } catch (const InputError&) {
+    }
+  }
+  EXPECT_GE(files, 2);
+}
+
 TEST(Vocabulary, TransformOfAnImage) {
   const Vocabulary v = testing::SmallVocabulary();
   const auto desc = testing::Orb(testing::RandomTexturedImage(42));
