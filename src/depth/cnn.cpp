@@ -167,6 +167,7 @@ class Reader {
     return true;
   }
   bool AtEnd() const { return pos_ == b_.size(); }
+  size_t Remaining() const { return b_.size() - pos_; }
   const std::string& path() const { return path_; }
 
  private:
@@ -329,6 +330,12 @@ Cnn Cnn::Load(const std::string& path) {
       HDPV_INPUT_CHECK(in == channels && out > 0 && k > 0 && s > 0 && d > 0,
                        path << ": layer " << i << ": conv " << in << "->" << out << " k" << k
                             << " does not follow " << channels << " channels");
+      // The header alone must not size the weights: 4096 x 4096 x 15 x 15 floats are 15 GB.
+      const size_t floats = static_cast<size_t>(out) * (static_cast<size_t>(in) * k * k + 1);
+      HDPV_INPUT_CHECK(floats <= rd.Remaining() / 4, path << ": truncated weight file (layer " << i << ": conv "
+                                                          << in << "->" << out << " k" << k << " needs "
+                                                          << 4 * floats << " bytes, " << rd.Remaining()
+                                                          << " left)");
       // Stored (out, in, ky, kx) row-major = our out x (in*k*k) row-major.
       Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> w(out, in * k * k);
       rd.Floats(w.data(), static_cast<size_t>(w.size()), "conv weight");
@@ -351,6 +358,15 @@ Cnn Cnn::Load(const std::string& path) {
   HDPV_INPUT_CHECK(rd.Match(kEnd) && rd.AtEnd(), path << ": missing end marker HDPVEND! (or trailing bytes)");
   HDPV_INPUT_CHECK(channels == 1, path << ": network ends with " << channels << " channels, expected 1");
   HDPV_INPUT_CHECK(body >= 1 && body < n, path << ": body_layers " << body << " must split " << n << " layers");
+  // Sizes are ints: the body's stride and the network's upsampling must stay far from overflowing them.
+  constexpr int64_t kMaxScale = 1024;
+  int64_t stride = 1, upsample = 1;
+  for (uint32_t i = 0; i < n; ++i) {
+    if (layers[i].type == LayerType::kConv && i < body) stride *= layers[i].stride;
+    if (layers[i].type == LayerType::kUpsample) upsample *= layers[i].factor;
+    HDPV_INPUT_CHECK(stride <= kMaxScale && upsample <= kMaxScale,
+                     path << ": layer " << i << ": the body's stride or the upsampling exceeds " << kMaxScale);
+  }
   return Cnn(std::move(layers), static_cast<int>(body), mean, sd);
 }
 

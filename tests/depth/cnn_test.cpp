@@ -113,6 +113,54 @@ TEST(Cnn, HeadMaskedEqualsFullHeadWhereNeeded) {
       }
 }
 
+// Found with fuzz/cnn_fuzz (fuzz/corpus/cnn/oom-conv-weight-size.bin): a
+// 1024 -> 4096 channel 15 x 15 conv in a 16 KB file allocated its 3.8 GB of
+// weights before the file was found short.
+TEST(Cnn, LoadRejectsAConvLargerThanTheFileBeforeAllocating) {
+  const std::string path =
+      std::string(HDPV_SOURCE_DIR) + "/fuzz/corpus/cnn/oom-conv-weight-size.bin";
+  try {
+    Cnn::Load(path);
+    FAIL() << "accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("layer 1: conv 1024->4096 k15 needs 3774889984 bytes"),
+              std::string::npos)
+        << e.what();
+  }
+}
+
+// Found reading cnn_fuzz's call of body_stride(), confirmed by it under UBSan
+// (fuzz/corpus/cnn/crash-body-stride-overflow.bin): eleven stride-8 convs in
+// the body overflowed the int stride (8^11); the loader now caps the body's
+// stride and the network's upsampling at 1024.
+TEST(Cnn, LoadRejectsABodyStrideThatWouldOverflow) {
+  const std::string path =
+      std::string(HDPV_SOURCE_DIR) + "/fuzz/corpus/cnn/crash-body-stride-overflow.bin";
+  try {
+    Cnn::Load(path);
+    FAIL() << "accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("layer 3: the body's stride or the upsampling exceeds 1024"),
+              std::string::npos)
+        << e.what();
+  }
+}
+
+// Every input kept in the fuzz corpus loads or is refused with an InputError.
+TEST(Cnn, FuzzCorpusLoadsOrIsRefused) {
+  int files = 0;
+  for (const auto& entry :
+       std::filesystem::directory_iterator(std::string(HDPV_SOURCE_DIR) + "/fuzz/corpus/cnn")) {
+    ++files;
+    try {
+      const Cnn net = Cnn::Load(entry.path().string());
+      EXPECT_GE(net.body_stride(), 1);
+    } catch (const InputError&) {
+    }
+  }
+  EXPECT_GE(files, 2);
+}
+
 TEST(Cnn, SaveLoadRoundTripAndErrorsNameTheFile) {
   const Cnn net = RandomNet(5);
   const std::string path = (std::filesystem::temp_directory_path() / "hdpv_cnn_test.bin").string();
