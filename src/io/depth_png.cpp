@@ -1,6 +1,9 @@
 // depth_gt/<stem>.png, our simulator's extension of the YUTO layout:
 // 16-bit single channel, millimetres along the ray, 0 = no return.
+#include <climits>
 #include <cmath>
+#include <cstdint>
+#include <string>
 #include <opencv2/imgcodecs.hpp>
 
 #include "hdpv/core/error.h"
@@ -10,9 +13,36 @@
 namespace hdpv::io {
 namespace fs = std::filesystem;
 
+namespace {
+
+// 16384 x 8192: twice the YUTO panorama each way. The 16-bit image and its
+// float copy take 768 MB; a few-MB PNG of zeros could otherwise ask for 6 GB.
+constexpr std::uint64_t kMaxDepthPixels = std::uint64_t{1} << 27;
+
+std::uint32_t BigEndian32(const char* p) {
+  const auto* u = reinterpret_cast<const unsigned char*>(p);
+  return (std::uint32_t{u[0]} << 24) | (std::uint32_t{u[1]} << 16) | (std::uint32_t{u[2]} << 8) | u[3];
+}
+
+}  // namespace
+
 cv::Mat ReadDepthPng(const fs::path& png) {
   if (!fs::is_regular_file(png)) throw InputError(png.string() + ": depth image not found");
-  const cv::Mat mm = cv::imread(png.string(), cv::IMREAD_UNCHANGED);
+  const std::string bytes = core::ReadTextFile(png);
+  // cv::imread picks a decoder by content, so any format OpenCV links (DICOM,
+  // JPEG 2000, EXR, ...) would parse the file; GDCM aborts the process on some
+  // inputs (fuzz/corpus/depth_png/crash-gdcm-dicom-abort.png). Only PNG gets
+  // decoded: the signature, then IHDR (always the first chunk) for the size.
+  static constexpr char kSignature[8] = {'\x89', 'P', 'N', 'G', '\r', '\n', '\x1a', '\n'};
+  if (bytes.size() < 24 || bytes.size() > static_cast<size_t>(INT_MAX) || bytes.compare(0, 8, kSignature, 8) != 0 || bytes.compare(12, 4, "IHDR") != 0)
+    throw InputError(png.string() + ": not a PNG file (depth PNG expected)");
+  const std::uint64_t width = BigEndian32(&bytes[16]), height = BigEndian32(&bytes[20]);
+  if (width * height > kMaxDepthPixels)
+    throw InputError(png.string() + ": depth PNG of " + std::to_string(width) + " x " +
+                     std::to_string(height) + " pixels is larger than " + std::to_string(kMaxDepthPixels));
+  const cv::Mat mm = cv::imdecode(cv::Mat(1, static_cast<int>(bytes.size()), CV_8U,
+                                          const_cast<char*>(bytes.data())),
+                                  cv::IMREAD_UNCHANGED);
   if (mm.empty()) throw InputError(png.string() + ": cannot read or decode depth PNG");
   if (mm.type() != CV_16UC1)
     throw InputError(png.string() + ": depth PNG must be 16-bit single channel (millimetres)");

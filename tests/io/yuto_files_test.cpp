@@ -162,6 +162,46 @@ TEST(DepthPng, RoundTripInMillimetres) {
   EXPECT_CONTAINS(ExpectInputError([&] { ReadDepthPng(t.Write("x.png", "junk")); }), "x.png");
 }
 
+std::uint32_t Crc32(const std::string& bytes) {  // the PNG (zlib) CRC
+  std::uint32_t c = 0xffffffffu;
+  for (unsigned char b : bytes) {
+    c ^= b;
+    for (int k = 0; k < 8; ++k) c = (c >> 1) ^ (0xedb88320u & (0u - (c & 1u)));
+  }
+  return c ^ 0xffffffffu;
+}
+
+// The IHDR of a 16-bit grey PNG, then IEND: a valid header, no pixels.
+std::string Png16(std::uint32_t width, std::uint32_t height) {
+  auto be32 = [](std::uint32_t v) {
+    return std::string{static_cast<char>(v >> 24), static_cast<char>(v >> 16), static_cast<char>(v >> 8),
+                       static_cast<char>(v)};
+  };
+  auto chunk = [&](const std::string& type, const std::string& body) {
+    const std::string tb = type + body;
+    return be32(static_cast<std::uint32_t>(body.size())) + tb + be32(Crc32(tb));
+  };
+  const std::string ihdr = be32(width) + be32(height) + std::string("\x10\x00\x00\x00\x00", 5);
+  return std::string("\x89PNG\r\n\x1a\n", 8) + chunk("IHDR", ihdr) + chunk("IEND", "");
+}
+
+// Found by fuzz/depth_png_fuzz: cv::imread decoded the file with whichever
+// codec recognised it, and GDCM (DICOM) aborted the process on a file with
+// "DICM" at byte 128 (fuzz/corpus/depth_png/crash-gdcm-dicom-abort.png). Only
+// PNG is decoded now, and only up to 2^27 pixels (a small PNG of zeros could
+// ask for gigabytes).
+TEST(YutoFiles, DepthPngDecodesOnlyPngOfABoundedSize) {
+  TempDir t("depth_png_only");
+  const fs::path gdcm = fs::path(HDPV_SOURCE_DIR) / "fuzz/corpus/depth_png/crash-gdcm-dicom-abort.png";
+  EXPECT_CONTAINS(ExpectInputError([&] { ReadDepthPng(gdcm); }), "not a PNG file");
+  cv::imwrite((t.path / "d.tiff").string(), cv::Mat(3, 3, CV_16UC1, cv::Scalar(1000)));
+  EXPECT_CONTAINS(ExpectInputError([&] { ReadDepthPng(t.path / "d.tiff"); }), "not a PNG file");
+  EXPECT_CONTAINS(ExpectInputError([&] { ReadDepthPng(t.Write("huge.png", Png16(20000, 20000))); }),
+                  "depth PNG of 20000 x 20000 pixels is larger than 134217728");
+  // The header alone is not a decodable image.
+  EXPECT_CONTAINS(ExpectInputError([&] { ReadDepthPng(t.Write("small.png", Png16(4, 3))); }), "cannot read");
+}
+
 // --- hdpv_project --------------------------------------------------------
 
 int RunTool(const std::string& cmd) {
