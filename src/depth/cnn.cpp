@@ -332,10 +332,10 @@ Cnn Cnn::Load(const std::string& path) {
                             << " does not follow " << channels << " channels");
       // The header alone must not size the weights: 4096 x 4096 x 15 x 15 floats are 15 GB.
       const size_t floats = static_cast<size_t>(out) * (static_cast<size_t>(in) * k * k + 1);
-      HDPV_INPUT_CHECK(floats <= rd.Remaining() / 4, path << ": truncated weight file (layer " << i << ": conv "
-                                                          << in << "->" << out << " k" << k << " needs "
-                                                          << 4 * floats << " bytes, " << rd.Remaining()
-                                                          << " left)");
+      HDPV_INPUT_CHECK(floats <= rd.Remaining() / 4, path << ": truncated weight file (layer " << i
+                                                          << ": conv " << in << "->" << out << " k" << k
+                                                          << " needs " << 4 * floats << " bytes, "
+                                                          << rd.Remaining() << " left)");
       // Stored (out, in, ky, kx) row-major = our out x (in*k*k) row-major.
       Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> w(out, in * k * k);
       rd.Floats(w.data(), static_cast<size_t>(w.size()), "conv weight");
@@ -364,8 +364,9 @@ Cnn Cnn::Load(const std::string& path) {
   for (uint32_t i = 0; i < n; ++i) {
     if (layers[i].type == LayerType::kConv && i < body) stride *= layers[i].stride;
     if (layers[i].type == LayerType::kUpsample) upsample *= layers[i].factor;
-    HDPV_INPUT_CHECK(stride <= kMaxScale && upsample <= kMaxScale,
-                     path << ": layer " << i << ": the body's stride or the upsampling exceeds " << kMaxScale);
+    HDPV_INPUT_CHECK(
+        stride <= kMaxScale && upsample <= kMaxScale,
+        path << ": layer " << i << ": the body's stride or the upsampling exceeds " << kMaxScale);
   }
   return Cnn(std::move(layers), static_cast<int>(body), mean, sd);
 }

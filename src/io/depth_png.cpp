@@ -3,8 +3,8 @@
 #include <climits>
 #include <cmath>
 #include <cstdint>
-#include <string>
 #include <opencv2/imgcodecs.hpp>
+#include <string>
 
 #include "hdpv/core/error.h"
 #include "hdpv/core/fs.h"
@@ -34,15 +34,16 @@ cv::Mat ReadDepthPng(const fs::path& png) {
   // inputs (fuzz/corpus/depth_png/crash-gdcm-dicom-abort.png). Only PNG gets
   // decoded: the signature, then IHDR (always the first chunk) for the size.
   static constexpr char kSignature[8] = {'\x89', 'P', 'N', 'G', '\r', '\n', '\x1a', '\n'};
-  if (bytes.size() < 24 || bytes.size() > static_cast<size_t>(INT_MAX) || bytes.compare(0, 8, kSignature, 8) != 0 || bytes.compare(12, 4, "IHDR") != 0)
+  if (bytes.size() < 24 || bytes.size() > static_cast<size_t>(INT_MAX) ||
+      bytes.compare(0, 8, kSignature, 8) != 0 || bytes.compare(12, 4, "IHDR") != 0)
     throw InputError(png.string() + ": not a PNG file (depth PNG expected)");
   const std::uint64_t width = BigEndian32(&bytes[16]), height = BigEndian32(&bytes[20]);
   if (width * height > kMaxDepthPixels)
     throw InputError(png.string() + ": depth PNG of " + std::to_string(width) + " x " +
                      std::to_string(height) + " pixels is larger than " + std::to_string(kMaxDepthPixels));
-  const cv::Mat mm = cv::imdecode(cv::Mat(1, static_cast<int>(bytes.size()), CV_8U,
-                                          const_cast<char*>(bytes.data())),
-                                  cv::IMREAD_UNCHANGED);
+  const cv::Mat mm =
+      cv::imdecode(cv::Mat(1, static_cast<int>(bytes.size()), CV_8U, const_cast<char*>(bytes.data())),
+                   cv::IMREAD_UNCHANGED);
   if (mm.empty()) throw InputError(png.string() + ": cannot read or decode depth PNG");
   if (mm.type() != CV_16UC1)
     throw InputError(png.string() + ": depth PNG must be 16-bit single channel (millimetres)");

@@ -117,8 +117,7 @@ TEST(Cnn, HeadMaskedEqualsFullHeadWhereNeeded) {
 // 1024 -> 4096 channel 15 x 15 conv in a 16 KB file allocated its 3.8 GB of
 // weights before the file was found short.
 TEST(Cnn, LoadRejectsAConvLargerThanTheFileBeforeAllocating) {
-  const std::string path =
-      std::string(HDPV_SOURCE_DIR) + "/fuzz/corpus/cnn/oom-conv-weight-size.bin";
+  const std::string path = std::string(HDPV_SOURCE_DIR) + "/fuzz/corpus/cnn/oom-conv-weight-size.bin";
   try {
     Cnn::Load(path);
     FAIL() << "accepted";
@@ -134,8 +133,7 @@ TEST(Cnn, LoadRejectsAConvLargerThanTheFileBeforeAllocating) {
 // the body overflowed the int stride (8^11); the loader now caps the body's
 // stride and the network's upsampling at 1024.
 TEST(Cnn, LoadRejectsABodyStrideThatWouldOverflow) {
-  const std::string path =
-      std::string(HDPV_SOURCE_DIR) + "/fuzz/corpus/cnn/crash-body-stride-overflow.bin";
+  const std::string path = std::string(HDPV_SOURCE_DIR) + "/fuzz/corpus/cnn/crash-body-stride-overflow.bin";
   try {
     Cnn::Load(path);
     FAIL() << "accepted";

@@ -77,8 +77,9 @@ TEST(FuzzCorpus, Trajectories) {
                      const std::string bytes = ReadBytes(p);
                      const size_t nul = bytes.find('\0');
                      const fs::path poses = tmp.Write("poses.txt", bytes.substr(0, nul));
-                     const fs::path times =
-                         nul == std::string::npos ? fs::path() : tmp.Write("times.txt", bytes.substr(nul + 1));
+                     const fs::path times = nul == std::string::npos
+                                                ? fs::path()
+                                                : tmp.Write("times.txt", bytes.substr(nul + 1));
                      ReadKittiTrajectory(poses, times);
                    }),
             2);
