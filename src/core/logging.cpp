@@ -32,7 +32,7 @@ void SetupLogging(const LoggingOptions& options) {
   }
   if (!options.file.empty()) {
     try {
-      sinks.push_back(std::make_shared<spdlog::sinks::basic_file_sink_mt>(options.file, true));
+      sinks.push_back(std::make_shared<spdlog::sinks::basic_file_sink_mt>(options.file, !options.file_append));
     } catch (const spdlog::spdlog_ex& e) {
       throw InputError(options.file + ": cannot open log file: " + e.what());
     }
@@ -46,6 +46,10 @@ void SetupLogging(const LoggingOptions& options) {
 }
 
 void FlushLogging() {
+  if (auto logger = spdlog::default_logger()) logger->flush();
+}
+
+void FlushLogSinks() {
   if (auto logger = spdlog::default_logger()) logger->flush();
 }
 

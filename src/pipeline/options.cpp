@@ -60,4 +60,18 @@ SlamOptions LoadSlamOptions(const std::string& path, const std::vector<std::stri
   return options;
 }
 
+SlamOptions ParseSlamOptions(const std::string& yaml, const std::string& source,
+                             const std::vector<std::string>& overrides) {
+  YAML::Node root;
+  try {
+    root = YAML::Load(yaml);
+  } catch (const YAML::Exception& e) {
+    throw ConfigError(source + ": " + e.what());
+  }
+  for (const std::string& o : overrides) core::ApplyOverride(root, o);
+  SlamOptions options;
+  core::ReadOptions(root, source, options);
+  return options;
+}
+
 }  // namespace hdpv::pipeline

@@ -9,6 +9,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <sstream>
 
+#include "hdpv/core/binary_io.h"
 #include "hdpv/core/fs.h"
 #include "hdpv/core/interrupt.h"
 #include "hdpv/core/logging.h"
@@ -18,6 +19,7 @@
 #include "hdpv/eval/loop_eval.h"
 #include "hdpv/io/trajectory.h"
 #include "hdpv/pipeline/bad_input.h"
+#include "hdpv/pipeline/checkpoint.h"
 #include "hdpv/pipeline/ego_vehicle.h"
 #include "hdpv/pipeline/frame_snapshot.h"
 #include "hdpv/pipeline/lidar_map.h"
@@ -131,14 +133,33 @@ void MarkReobserved(const mapping::Map& map, int min_shared, eval::LoopEvalResul
   }
 }
 
-// Every frame of the recording through the SLAM system, in order, with the
-// progress line; a frame that cannot be loaded is skipped and named.
-void TrackSequence(const io::YutoDataset& dataset, bool show_progress, const core::Stopwatch& wall,
-                   SlamSystem* slam, BadInputLog* bad) {
+// Where and how often TrackSequence writes checkpoints (every == 0: never).
+struct CheckpointPlan {
+  std::filesystem::path file;
+  int every = 0;
+  std::string config_yaml, dataset;
+  std::filesystem::path run_log;
+};
+
+void SaveCheckpoint(const CheckpointPlan& plan, size_t next, const SlamSystem& slam, const BadInputLog& bad) {
+  core::Stopwatch sw;
+  core::FlushLogSinks();
+  const CheckpointHeader header{plan.config_yaml, plan.dataset,         next,
+                                plan.every,       core::ReadBinaryFile(plan.run_log), bad.items()};
+  const size_t bytes = WriteCheckpoint(plan.file, header, slam);
+  HDPV_LOG_INFO("checkpoint of frames 0-{}: {} ({:.1f} MB, {:.2f} s)", next - 1, plan.file.string(), bytes / 1e6,
+                sw.ElapsedMs() / 1000.0);
+}
+
+// Every frame of the recording from `start` through the SLAM system, in
+// order, with the progress line; a frame that cannot be loaded is skipped and
+// named. Checkpoints fall on frame counts, never on time.
+void TrackSequence(const io::YutoDataset& dataset, bool show_progress, const core::Stopwatch& wall, size_t start,
+                   const CheckpointPlan& plan, SlamSystem* slam, BadInputLog* bad) {
   core::Progress progress("hdpv_slam", dataset.size(), show_progress);
   slam->SetSnapshotFrames(SnapshotFrames(dataset.size()));
   const std::vector<double> stamps = dataset.Timestamps();
-  for (size_t i = 0; i < dataset.size(); ++i) {
+  for (size_t i = start; i < dataset.size(); ++i) {
     core::ThrowIfInterrupted("before frame " + std::to_string(i) + " of " + std::to_string(dataset.size()));
     core::Stopwatch load;
     std::string error;
@@ -147,23 +168,56 @@ void TrackSequence(const io::YutoDataset& dataset, bool show_progress, const cor
       const std::string image = dataset.image_path(i).string();
       bad->Add(image, error.rfind(image + ": ", 0) == 0 ? error.substr(image.size() + 2) : error);
       slam->SkipFrame(i, stamps[i]);
-      continue;
+    } else {
+      for (const io::LidarScan& scan : frame->scans) {
+        if (scan.dropped_non_finite > 0)
+          bad->Add(scan.path.string(), std::to_string(scan.dropped_non_finite) + " non-finite records of " +
+                                           std::to_string(scan.dropped_non_finite + scan.points->size()) +
+                                           " left out");
+      }
+      slam->ProcessFrame(*frame, load.ElapsedMs());
+      const SlamStats& st = slam->stats();
+      std::ostringstream extra;
+      extra << std::fixed << std::setprecision(1) << "kf " << slam->map().NumKeyframes() << " pts "
+            << slam->map().NumLandmarks() << " lost " << st.frames_lost << " loops " << st.loops_closed
+            << " fps " << (i + 1 - start) / std::max(1e-9, wall.ElapsedMs() / 1000.0);
+      progress.Update(i + 1, extra.str());
     }
-    for (const io::LidarScan& scan : frame->scans) {
-      if (scan.dropped_non_finite > 0)
-        bad->Add(scan.path.string(), std::to_string(scan.dropped_non_finite) + " non-finite records of " +
-                                         std::to_string(scan.dropped_non_finite + scan.points->size()) +
-                                         " left out");
-    }
-    slam->ProcessFrame(*frame, load.ElapsedMs());
-    const SlamStats& st = slam->stats();
-    std::ostringstream extra;
-    extra << std::fixed << std::setprecision(1) << "kf " << slam->map().NumKeyframes() << " pts "
-          << slam->map().NumLandmarks() << " lost " << st.frames_lost << " loops " << st.loops_closed
-          << " fps " << (i + 1) / std::max(1e-9, wall.ElapsedMs() / 1000.0);
-    progress.Update(i + 1, extra.str());
+    if (plan.every > 0 && (i + 1) % plan.every == 0 && i + 1 < dataset.size())
+      SaveCheckpoint(plan, i + 1, *slam, *bad);
   }
   progress.Finish();
+}
+
+// The configuration a checkpoint stores: paths made absolute, so that the
+// resumed run finds its input from any working directory.
+SlamOptions Absolute(SlamOptions o) {
+  for (std::string* p : {&o.dataset.path, &o.features.mask_path})
+    if (!p->empty()) *p = std::filesystem::absolute(*p).lexically_normal().string();
+  return o;
+}
+
+// What the console, run.log and progress line show changes no result.
+std::string ResultConfig(SlamOptions o) {
+  const SlamOptions defaults;
+  o.log_level = defaults.log_level;
+  o.console_log_level = defaults.console_log_level;
+  o.output.progress = defaults.output.progress;
+  return core::WriteOptions(Absolute(o));
+}
+
+// Before any work: the checkpoint must be of this configuration and recording.
+void CheckResumable(const Checkpoint& c, const SlamOptions& options, const io::YutoDataset& dataset) {
+  const SlamOptions saved = ParseSlamOptions(c.header.config_yaml, c.file.string(), {});
+  if (ResultConfig(saved) != ResultConfig(options))
+    throw InputError(c.file.string() + ": written with another configuration (resume takes the checkpoint's own)");
+  const std::string here = DatasetFingerprint(dataset);
+  if (c.header.dataset != here)
+    throw InputError(c.file.string() + ": written for a recording of " + c.header.dataset + ", " +
+                     options.dataset.path + " has " + here);
+  if (c.header.next_frame == 0 || c.header.next_frame >= dataset.size())
+    throw InputError(c.file.string() + ": corrupt: resumes at frame " + std::to_string(c.header.next_frame) + " of " +
+                     std::to_string(dataset.size()));
 }
 
 // trajectory_tum.txt, keyframes_tum.txt, lost_frames.txt, map.ply, loops.csv.
@@ -398,7 +452,7 @@ std::string MetricsJson(const RunFacts& f, const RunSummary& summary, const RunE
     json << (i ? ", " : "") << "\"" << f.stage_ms[i].first << "\": " << Num(f.stage_ms[i].second, 4);
   }
   json << "},\n  \"lidar_map\": " << LidarMapJson(f.lidar_map)
-       << ",\n  \"bad_input\": " << f.bad_input.ToJson();
+       << ",\n  \"bad_input\": " << f.bad_input.ToJson() << ",\n  \"resumed_at_frame\": " << summary.resumed_at_frame;
   if (e.loops) json << ",\n  \"loop_evaluation\": " << eval::ToJson(*e.loops);
   if (e.ev) json << ",\n  \"evaluation\": " << eval::ToJson(*e.ev);
   json << "\n}\n";
@@ -524,7 +578,7 @@ std::string ReportHtml(const RunFacts& f, const RunSummary& summary, const RunEv
 
 }  // namespace
 
-RunSummary RunSlam(const RunRequest& request) {
+RunSummary RunSlam(RunRequest request) {
   const SlamOptions& options = request.options;
   core::Stopwatch wall;
   // Everything that can fail on bad input happens before any frame is processed.
@@ -535,23 +589,62 @@ RunSummary RunSlam(const RunRequest& request) {
   if (options.depth.ground_truth_depth && !dataset.has_depth_gt())
     throw InputError("depth.ground_truth_depth: " + dataset.depth_gt_dir().string() +
                      " does not exist (only simulated sequences have depth ground truth)");
+  HDPV_CHECK(request.checkpoint_every >= 0, "checkpoint_every must be >= 0");
+  const std::filesystem::path checkpoint_file = CheckpointFile(request.output_dir);
+  std::optional<Checkpoint> resume = std::move(request.resume);
+  if (resume) {
+    CheckResumable(*resume, options, dataset);
+  } else if (std::filesystem::exists(checkpoint_file)) {
+    if (!request.overwrite)
+      throw InputError(checkpoint_file.string() + " holds an interrupted run for this output: continue it with "
+                       "--resume " + request.output_dir.string() + ", or start over with --overwrite");
+    std::filesystem::remove_all(CheckpointDir(request.output_dir));
+  }
   RunOutput out(request.output_dir, request.overwrite);
   core::LoggingOptions log;
   log.level = options.log_level;
   log.console_level = options.console_log_level;
   log.file = out.File("run.log").string();
+  if (resume) {
+    // run.log goes on from where the checkpoint left it.
+    core::WriteFileAtomically(log.file, [&](std::ostream& o) { o << resume->header.run_log; });
+    log.file_append = true;
+  }
   core::SetupLogging(log);
   const std::string config_yaml = core::WriteOptions(options);
   core::WriteFileAtomically(out.File("config_effective.yaml"), [&](std::ostream& o) { o << config_yaml; });
-  HDPV_LOG_INFO("dataset {}: {} frames {}x{}, calibration {} / {}", options.dataset.path, dataset.size(),
-                dataset.image_width(), dataset.image_height(), dataset.calibration().lcp_path.string(),
-                dataset.calibration().ccp_path.string());
+  if (resume) {
+    HDPV_LOG_INFO("resuming from {} at frame {} of {}", resume->file.string(), resume->header.next_frame,
+                  dataset.size());
+  } else {
+    HDPV_LOG_INFO("dataset {}: {} frames {}x{}, calibration {} / {}", options.dataset.path, dataset.size(),
+                  dataset.image_width(), dataset.image_height(), dataset.calibration().lcp_path.string(),
+                  dataset.calibration().ccp_path.string());
+  }
 
   SlamSystem slam(options, dataset.cam_from_lidar());
   BadInputLog bad(options.dataset.on_bad_frame == "skip");
-  bad.AddAll(dataset.skipped_at_open());
+  if (resume) {
+    bad.Restore(resume->header.bad_input);
+  } else {
+    bad.AddAll(dataset.skipped_at_open());
+  }
+  // Recomputed on resume: it depends on the recording only, so it comes out
+  // the same (and ego_mask.png is written again).
   const std::optional<EgoVehicle> ego = MaskEgoVehicle(options, out, &slam);
-  TrackSequence(dataset, options.output.progress, wall, &slam, &bad);
+  CheckpointPlan plan;
+  plan.file = checkpoint_file;
+  plan.every = request.checkpoint_every > 0 ? request.checkpoint_every : (resume ? resume->header.every : 0);
+  plan.config_yaml = resume ? resume->header.config_yaml : core::WriteOptions(Absolute(options));
+  plan.dataset = DatasetFingerprint(dataset);
+  plan.run_log = log.file;
+  const size_t start = resume ? resume->header.next_frame : 0;
+  if (resume) {
+    RestoreCheckpoint(&*resume, &slam);
+    resume.reset();  // its bytes are in the system now
+  }
+  const size_t frames_before = slam.stats().frames;
+  TrackSequence(dataset, options.output.progress, wall, start, plan, &slam, &bad);
   bad.LogSummary();
 
   const SlamStats& st = slam.stats();
@@ -566,7 +659,8 @@ RunSummary RunSlam(const RunRequest& request) {
   summary.keyframes = slam.map().NumKeyframes();
   summary.map_points = slam.map().NumLandmarks();
   summary.wall_s = wall.ElapsedMs() / 1000.0;
-  summary.fps = st.frames / std::max(1e-9, summary.wall_s);
+  summary.resumed_at_frame = start;
+  summary.fps = (st.frames - frames_before) / std::max(1e-9, summary.wall_s);
   const RunEvaluation evaluation = EvaluateRun(options, dataset, slam, est);
   if (evaluation.ev) {
     summary.has_metrics = true;
@@ -610,6 +704,9 @@ RunSummary RunSlam(const RunRequest& request) {
   core::SetupLogging(core::LoggingOptions{options.log_level, "", true,
                                           options.console_log_level});  // release run.log before the rename
   out.Commit();
+  // The run is complete: its checkpoints are of no further use.
+  std::error_code ignored;
+  std::filesystem::remove_all(CheckpointDir(request.output_dir), ignored);
   return summary;
 }
 

@@ -359,6 +359,55 @@ TEST(SlamE2E, SignalStopsCleanly) {
   }
 }
 
+// --checkpoint-every / --resume: a run killed outright (SIGKILL) after its
+// first checkpoint and resumed gives the uninterrupted run's trajectory,
+// keyframes and map byte for byte, on the whole CI sequence (loop closing
+// on). The checkpoint folder goes once the run completes; a broken or
+// missing checkpoint, or a new run over one, is refused naming the file.
+TEST(SlamE2E, ResumedRunMatchesTheUninterruptedOne) {
+  ASSERT_FALSE(Sequence().empty());
+  const fs::path ref = kWork / "run_ckpt_ref", out = kWork / "run_ckpt";
+  const fs::path ckpt = kWork / "run_ckpt.checkpoint" / "checkpoint.bin", err = kWork / "run_ckpt.txt";
+  fs::remove_all(out);
+  fs::remove_all(ckpt.parent_path());
+  ASSERT_EQ(RunCmd(Slam(ref)), 0);
+  // Killed as soon as the first checkpoint (after frame 40) is in place.
+  const std::string killed = "(" + Slam(out, "--checkpoint-every 40") + " 2>" + err.string() +
+                             " & pid=$!; while [ ! -f " + ckpt.string() +
+                             " ] && kill -0 $pid 2>/dev/null; do sleep 0.05; done; kill -KILL $pid; wait $pid)";
+  EXPECT_EQ(RunCmd(killed), 137);
+  ASSERT_TRUE(fs::exists(ckpt));
+  EXPECT_FALSE(fs::exists(out / "trajectory_tum.txt"));
+  const std::string saved = Read(ckpt);
+
+  // A new run over it is refused; so are a damaged and a missing checkpoint.
+  EXPECT_EQ(RunCmd(Slam(out).substr(0, Slam(out).find(" --overwrite")) + " --quiet 2>" + err.string()), 2);
+  EXPECT_NE(Read(err).find("--resume"), std::string::npos) << Read(err);
+  const fs::path broken = kWork / "run_ckpt_broken";
+  fs::remove_all(broken.string() + ".checkpoint");
+  fs::create_directories(broken.string() + ".checkpoint");
+  std::ofstream(broken.string() + ".checkpoint/checkpoint.bin", std::ios::binary) << saved.substr(0, saved.size() / 2);
+  const std::string resume_bin = (kBin / "hdpv_slam").string() + " --quiet --resume ";
+  EXPECT_EQ(RunCmd(resume_bin + broken.string() + " 2>" + err.string()), 2);
+  EXPECT_NE(Read(err).find("checksum mismatch"), std::string::npos) << Read(err);
+  EXPECT_FALSE(fs::exists(broken));
+  EXPECT_EQ(RunCmd(resume_bin + (kWork / "run_ckpt_none").string() + " 2>" + err.string()), 2);
+  EXPECT_NE(Read(err).find("checkpoint not found"), std::string::npos) << Read(err);
+
+  ASSERT_EQ(RunCmd(resume_bin + out.string()), 0);
+  for (const char* f : {"trajectory_tum.txt", "keyframes_tum.txt", "map.ply", "lost_frames.txt"})
+    EXPECT_EQ(Read(out / f), Read(ref / f)) << f;
+  EXPECT_GT(Read(ref / "trajectory_tum.txt").size(), 5000u);
+  const std::string m = Read(out / "metrics.json");
+  EXPECT_EQ(JsonNumber(m, "resumed_at_frame"), 40) << m;
+  EXPECT_EQ(JsonNumber(m, "ate_rmse_m"), JsonNumber(Read(ref / "metrics.json"), "ate_rmse_m"));
+  // run.log holds the frames before the checkpoint too.
+  const std::string log = Read(out / "run.log");
+  EXPECT_NE(log.find("dataset "), std::string::npos);
+  EXPECT_NE(log.find("resuming from"), std::string::npos);
+  EXPECT_FALSE(fs::exists(ckpt.parent_path()));
+}
+
 TEST(SlamE2E, GroundTruthDepthNeedsDepthGtAndRunsWithIt) {
   ASSERT_FALSE(Sequence().empty());
   const fs::path seq = kWork / "seq_nodepth";

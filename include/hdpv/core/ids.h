@@ -31,6 +31,9 @@ using LandmarkId = Id<struct LandmarkTag>;
 template <class IdT>
 class IdGenerator {
  public:
+  IdGenerator() = default;
+  // Continues from next (a restored checkpoint).
+  explicit IdGenerator(typename IdT::value_type next) : next_(next) {}
   IdT Next() { return IdT(next_++); }
   typename IdT::value_type Peek() const { return next_; }
 

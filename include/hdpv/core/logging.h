@@ -15,6 +15,7 @@ struct LoggingOptions {
   // keeps its per-frame and per-loop lines in the file and the console
   // readable.
   std::string console_level;
+  bool file_append = false;  // keep what `file` holds (a resumed run's run.log)
 };
 
 // Installs the default logger. Throws InputError on an unknown level or an
@@ -23,6 +24,8 @@ void SetupLogging(const LoggingOptions& options);
 
 // Flushes and drops a file sink (before the log file is renamed).
 void FlushLogging();
+// Flushes the sinks and keeps them (a checkpoint copies run.log so far).
+void FlushLogSinks();
 
 }  // namespace hdpv::core
 

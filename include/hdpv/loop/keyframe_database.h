@@ -5,6 +5,7 @@
 #include <unordered_set>
 #include <vector>
 
+#include "hdpv/core/binary_io.h"
 #include "hdpv/core/config.h"
 #include "hdpv/core/ids.h"
 #include "hdpv/loop/vocabulary.h"
@@ -52,6 +53,10 @@ class KeyframeDatabase {
                                    const std::unordered_set<KeyframeId>& exclude,
                                    double min_score = 0.0) const;
 
+  // Exact state for checkpoints (src/loop/loop_state.cpp).
+  void Save(core::BinaryWriter* w) const;
+  void Load(core::BinaryReader* r);
+
  private:
   struct Posting {
     KeyframeId keyframe;
@@ -93,6 +98,8 @@ class LoopConsistencyChecker {
   explicit LoopConsistencyChecker(LoopConsistencyOptions options = {});
   std::vector<KeyframeId> Update(const std::vector<CandidateGroup>& groups);
   void Reset() { previous_.clear(); }
+  void Save(core::BinaryWriter* w) const;
+  void Load(core::BinaryReader* r);
 
  private:
   struct Group {

@@ -272,6 +272,12 @@ class LoopCloser {
   // Drops a culled keyframe from the database (no-op when absent).
   void EraseKeyframe(KeyframeId kf);
 
+  // Everything Process() carries from one keyframe to the next, bit for bit
+  // (checkpoints; src/loop/loop_state.cpp). The vocabulary and options are
+  // not stored: the resumed run loads them from its configuration.
+  void SaveState(core::BinaryWriter* w) const;
+  void LoadState(core::BinaryReader* r);
+
   const Vocabulary& vocabulary() const { return vocabulary_; }
   const LoopClosingOptions& options() const { return options_; }
   int loops_detected() const { return loops_detected_; }

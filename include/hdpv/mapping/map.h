@@ -15,6 +15,7 @@
 #include <utility>
 #include <vector>
 
+#include "hdpv/core/binary_io.h"
 #include "hdpv/core/config.h"
 #include "hdpv/features/matcher.h"
 #include "hdpv/mapping/keyframe.h"
@@ -145,6 +146,11 @@ class Map {
 
   // Throws ContractError describing the first inconsistency (for tests/debug).
   void CheckConsistency() const;
+
+  // The whole map, ids and id counters included, bit for bit (checkpoints;
+  // src/mapping/map_io.cpp). Load throws InputError on a corrupt record.
+  void Save(core::BinaryWriter* w) const;
+  static Map Load(core::BinaryReader* r, const MapOptions& options);
 
  private:
   MapOptions options_;

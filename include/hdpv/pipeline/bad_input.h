@@ -17,6 +17,8 @@ class BadInputLog {
   void Add(const std::string& item, const std::string& reason);
   // What the dataset left out when it was opened.
   void AddAll(const std::vector<io::SkippedInput>& items);
+  // Items logged before a checkpoint (already in its run.log): kept, not logged again.
+  void Restore(std::vector<io::SkippedInput> items) { items_ = std::move(items); }
   size_t size() const { return items_.size(); }
   const std::vector<io::SkippedInput>& items() const { return items_; }
   // {"policy": ..., "count": N, "items": [{"item": ..., "reason": ...}, ...]}

@@ -164,5 +164,9 @@ struct SlamOptions {
 // Reads a config file with --set overrides applied on top; relative dataset
 // paths are taken from the config file's folder. Throws ConfigError.
 SlamOptions LoadSlamOptions(const std::string& path, const std::vector<std::string>& overrides);
+// The same from YAML text (source names it in errors); paths are kept as
+// written (a checkpoint's configuration holds absolute ones).
+SlamOptions ParseSlamOptions(const std::string& yaml, const std::string& source,
+                             const std::vector<std::string>& overrides);
 
 }  // namespace hdpv::pipeline

@@ -7,6 +7,7 @@
 #include <optional>
 #include <vector>
 
+#include "hdpv/core/binary_io.h"
 #include "hdpv/depth/densifier.h"
 #include "hdpv/features/feature_extractor.h"
 #include "hdpv/io/yuto_dataset.h"
@@ -93,6 +94,13 @@ class SlamSystem {
   // Frames (FrameRecord::id) whose FrameSnapshot is kept for the report.
   void SetSnapshotFrames(std::vector<size_t> frames) { snapshot_frames_ = std::move(frames); }
   const std::vector<FrameSnapshot>& snapshots() const { return snapshots_; }
+
+  // Everything carried from one frame to the next (map, loop closer, motion
+  // model, records, counters), bit for bit: a system built with the same
+  // options and mask that loads this continues as the saved one would
+  // (src/pipeline/slam_state.cpp). LoadState throws InputError on a corrupt record.
+  void SaveState(core::BinaryWriter* w) const;
+  void LoadState(core::BinaryReader* r);
 
   // world_from_cam of every tracked frame, with the current keyframe poses.
   std::vector<std::pair<double, geometry::Rigid3d>> Trajectory() const;
