@@ -18,18 +18,22 @@ int main(int argc, char** argv) {
   std::string config, dataset, output, log_level, resume;
   std::vector<std::string> sets;
   bool overwrite = false, quiet = false, verbose = false;
-  int checkpoint_every = 0;
+  int checkpoint_every = 0, threads = -1;
   app.add_option("--config", config, "YAML configuration (see config/); required unless --resume");
   app.add_option("--dataset", dataset, "sequence folder (overrides dataset.path)");
   app.add_option("--output", output, "output folder (default: runs/<config name>)");
   app.add_option("--set", sets, "override a config key: section.key=value (repeatable)");
-  app.add_flag("--overwrite", overwrite,
-               "replace an existing non-empty output folder (and start over from an interrupted run's checkpoint)");
+  app.add_flag(
+      "--overwrite", overwrite,
+      "replace an existing non-empty output folder (and start over from an interrupted run's checkpoint)");
   app.add_flag("--quiet", quiet, "no progress line: warnings and errors only");
   app.add_flag(
       "--verbose", verbose,
       "the console also shows what run.log gets (per-frame and per-loop lines; console_log_level=trace)");
   app.add_option("--log-level", log_level, "run.log: trace, debug, info, warn, error (overrides log_level)");
+  app.add_option("--threads", threads,
+                 "threads (overrides threads: 0 = every core, 1 = one); same trajectory for any")
+      ->check(CLI::NonNegativeNumber);
   app.add_option("--checkpoint-every", checkpoint_every,
                  "every N frames, save the run's state to <output>.checkpoint/ (replaced each time; removed "
                  "when the run completes; 0: none)")
@@ -58,6 +62,7 @@ int main(int argc, char** argv) {
     if (!log_level.empty()) sets.push_back("log_level=" + log_level);
     if (quiet) sets.push_back("output.progress=false");
     if (verbose) sets.push_back("console_log_level=trace");
+    if (threads >= 0) sets.push_back("threads=" + std::to_string(threads));
     hdpv::pipeline::RunRequest req;
     if (!resume.empty()) {
       req.output_dir = resume;

@@ -48,10 +48,11 @@ LoopClosingOptions::LoopClosingOptions() {
   ba.max_window_keyframes = 20;
   ba.solver.refine_iterations = 10;  // the loop BA as measured before local BA dropped the stage
   pose_graph.solver.max_iterations = 20;  // as ORB-SLAM; the propagated correction starts it close
-  // Jacobian evaluation dominates the pose graph (autodiff Sim(3) edges);
-  // both cores of the target machine halve it. Ceres evaluates residual
-  // blocks independently, so the result does not depend on the thread count.
-  pose_graph.solver.num_threads = 2;
+  // One Ceres thread: with more, each thread sums the cost and gradient of
+  // the residual blocks it happened to take, so their last bits (and, rarely,
+  // a step's acceptance or the stop) depend on timing; the trajectory must
+  // not (docs/architecture.md, "Threads").
+  pose_graph.solver.num_threads = 1;
 }
 
 void LoopClosingOptions::Check() const {

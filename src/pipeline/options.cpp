@@ -33,6 +33,7 @@ void SlamOptions::Check() const {
     core::CheckOption(value == "trace" || value == "debug" || value == "info" || value == "warn" || value == "error",
                       key, "must be one of trace, debug, info, warn, error");
   }
+  core::CheckOption(threads >= 0 && threads <= 1024, "threads", "must be in [0, 1024] (0: every core)");
   CheckSection("dataset", dataset);
   CheckSection("depth", depth);
   CheckSection("features", features);

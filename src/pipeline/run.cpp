@@ -4,8 +4,10 @@
 
 #include <cmath>
 #include <fstream>
+#include <future>
 #include <iomanip>
 #include <opencv2/core.hpp>
+#include <opencv2/core/utility.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <sstream>
 
@@ -144,38 +146,60 @@ struct CheckpointPlan {
 void SaveCheckpoint(const CheckpointPlan& plan, size_t next, const SlamSystem& slam, const BadInputLog& bad) {
   core::Stopwatch sw;
   core::FlushLogSinks();
-  const CheckpointHeader header{plan.config_yaml, plan.dataset,         next,
-                                plan.every,       core::ReadBinaryFile(plan.run_log), bad.items()};
+  const CheckpointHeader header{
+      plan.config_yaml, plan.dataset, next, plan.every, core::ReadBinaryFile(plan.run_log), bad.items()};
   const size_t bytes = WriteCheckpoint(plan.file, header, slam);
-  HDPV_LOG_INFO("checkpoint of frames 0-{}: {} ({:.1f} MB, {:.2f} s)", next - 1, plan.file.string(), bytes / 1e6,
-                sw.ElapsedMs() / 1000.0);
+  HDPV_LOG_INFO("checkpoint of frames 0-{}: {} ({:.1f} MB, {:.2f} s)", next - 1, plan.file.string(),
+                bytes / 1e6, sw.ElapsedMs() / 1000.0);
+}
+
+// One frame read and its features extracted (or why it could not be read).
+struct LoadedFrame {
+  std::optional<SlamSystem::PreparedFrame> prepared;
+  std::string error;
+};
+
+LoadedFrame LoadFrame(const io::YutoDataset& dataset, const SlamSystem& slam, size_t i) {
+  LoadedFrame l;
+  core::Stopwatch sw;
+  std::optional<io::Frame> frame = dataset.Load(i, &l.error);
+  if (frame) l.prepared = slam.Prepare(std::move(*frame), sw.ElapsedMs());
+  return l;
 }
 
 // Every frame of the recording from `start` through the SLAM system, in
 // order, with the progress line; a frame that cannot be loaded is skipped and
-// named. Checkpoints fall on frame counts, never on time.
-void TrackSequence(const io::YutoDataset& dataset, bool show_progress, const core::Stopwatch& wall, size_t start,
-                   const CheckpointPlan& plan, SlamSystem* slam, BadInputLog* bad) {
+// named. Checkpoints fall on frame counts, never on time. With prefetch, frame
+// i + 1 is read and its features extracted on a second thread while frame i
+// is tracked and mapped: a fixed schedule (one frame ahead, joined before
+// frame i + 1 is processed), and what the second thread computes does not
+// depend on the first's work, so the trajectory is the same with or without it.
+void TrackSequence(const io::YutoDataset& dataset, bool show_progress, bool prefetch,
+                   const core::Stopwatch& wall, size_t start, const CheckpointPlan& plan, SlamSystem* slam,
+                   BadInputLog* bad) {
   core::Progress progress("hdpv_slam", dataset.size(), show_progress);
   slam->SetSnapshotFrames(SnapshotFrames(dataset.size()));
   const std::vector<double> stamps = dataset.Timestamps();
+  auto load = [&dataset, slam](size_t i) { return LoadFrame(dataset, *slam, i); };
+  std::future<LoadedFrame> next;
+  if (prefetch && start < dataset.size()) next = std::async(std::launch::async, load, start);
   for (size_t i = start; i < dataset.size(); ++i) {
     core::ThrowIfInterrupted("before frame " + std::to_string(i) + " of " + std::to_string(dataset.size()));
-    core::Stopwatch load;
-    std::string error;
-    const std::optional<io::Frame> frame = dataset.Load(i, &error);
-    if (!frame) {
+    LoadedFrame loaded = prefetch ? next.get() : load(i);
+    if (prefetch && i + 1 < dataset.size()) next = std::async(std::launch::async, load, i + 1);
+    if (!loaded.prepared) {
       const std::string image = dataset.image_path(i).string();
+      const std::string& error = loaded.error;
       bad->Add(image, error.rfind(image + ": ", 0) == 0 ? error.substr(image.size() + 2) : error);
       slam->SkipFrame(i, stamps[i]);
     } else {
-      for (const io::LidarScan& scan : frame->scans) {
+      for (const io::LidarScan& scan : loaded.prepared->frame.scans) {
         if (scan.dropped_non_finite > 0)
           bad->Add(scan.path.string(), std::to_string(scan.dropped_non_finite) + " non-finite records of " +
                                            std::to_string(scan.dropped_non_finite + scan.points->size()) +
                                            " left out");
       }
-      slam->ProcessFrame(*frame, load.ElapsedMs());
+      slam->ProcessFrame(std::move(*loaded.prepared));
       const SlamStats& st = slam->stats();
       std::ostringstream extra;
       extra << std::fixed << std::setprecision(1) << "kf " << slam->map().NumKeyframes() << " pts "
@@ -197,12 +221,13 @@ SlamOptions Absolute(SlamOptions o) {
   return o;
 }
 
-// What the console, run.log and progress line show changes no result.
+// What the console, run.log and progress line show, and the thread count, change no result.
 std::string ResultConfig(SlamOptions o) {
   const SlamOptions defaults;
   o.log_level = defaults.log_level;
   o.console_log_level = defaults.console_log_level;
   o.output.progress = defaults.output.progress;
+  o.threads = defaults.threads;
   return core::WriteOptions(Absolute(o));
 }
 
@@ -210,14 +235,15 @@ std::string ResultConfig(SlamOptions o) {
 void CheckResumable(const Checkpoint& c, const SlamOptions& options, const io::YutoDataset& dataset) {
   const SlamOptions saved = ParseSlamOptions(c.header.config_yaml, c.file.string(), {});
   if (ResultConfig(saved) != ResultConfig(options))
-    throw InputError(c.file.string() + ": written with another configuration (resume takes the checkpoint's own)");
+    throw InputError(c.file.string() +
+                     ": written with another configuration (resume takes the checkpoint's own)");
   const std::string here = DatasetFingerprint(dataset);
   if (c.header.dataset != here)
     throw InputError(c.file.string() + ": written for a recording of " + c.header.dataset + ", " +
                      options.dataset.path + " has " + here);
   if (c.header.next_frame == 0 || c.header.next_frame >= dataset.size())
-    throw InputError(c.file.string() + ": corrupt: resumes at frame " + std::to_string(c.header.next_frame) + " of " +
-                     std::to_string(dataset.size()));
+    throw InputError(c.file.string() + ": corrupt: resumes at frame " + std::to_string(c.header.next_frame) +
+                     " of " + std::to_string(dataset.size()));
 }
 
 // trajectory_tum.txt, keyframes_tum.txt, lost_frames.txt, map.ply, loops.csv.
@@ -452,7 +478,8 @@ std::string MetricsJson(const RunFacts& f, const RunSummary& summary, const RunE
     json << (i ? ", " : "") << "\"" << f.stage_ms[i].first << "\": " << Num(f.stage_ms[i].second, 4);
   }
   json << "},\n  \"lidar_map\": " << LidarMapJson(f.lidar_map)
-       << ",\n  \"bad_input\": " << f.bad_input.ToJson() << ",\n  \"resumed_at_frame\": " << summary.resumed_at_frame;
+       << ",\n  \"bad_input\": " << f.bad_input.ToJson()
+       << ",\n  \"resumed_at_frame\": " << summary.resumed_at_frame;
   if (e.loops) json << ",\n  \"loop_evaluation\": " << eval::ToJson(*e.loops);
   if (e.ev) json << ",\n  \"evaluation\": " << eval::ToJson(*e.ev);
   json << "\n}\n";
@@ -590,14 +617,18 @@ RunSummary RunSlam(RunRequest request) {
     throw InputError("depth.ground_truth_depth: " + dataset.depth_gt_dir().string() +
                      " does not exist (only simulated sequences have depth ground truth)");
   HDPV_CHECK(request.checkpoint_every >= 0, "checkpoint_every must be >= 0");
+  // OpenCV's pool (every stage's parallel loops): -1 restores its default of every core.
+  cv::setNumThreads(options.threads == 0 ? -1 : options.threads);
   const std::filesystem::path checkpoint_file = CheckpointFile(request.output_dir);
   std::optional<Checkpoint> resume = std::move(request.resume);
   if (resume) {
     CheckResumable(*resume, options, dataset);
   } else if (std::filesystem::exists(checkpoint_file)) {
     if (!request.overwrite)
-      throw InputError(checkpoint_file.string() + " holds an interrupted run for this output: continue it with "
-                       "--resume " + request.output_dir.string() + ", or start over with --overwrite");
+      throw InputError(checkpoint_file.string() +
+                       " holds an interrupted run for this output: continue it with "
+                       "--resume " +
+                       request.output_dir.string() + ", or start over with --overwrite");
     std::filesystem::remove_all(CheckpointDir(request.output_dir));
   }
   RunOutput out(request.output_dir, request.overwrite);
@@ -644,7 +675,7 @@ RunSummary RunSlam(RunRequest request) {
     resume.reset();  // its bytes are in the system now
   }
   const size_t frames_before = slam.stats().frames;
-  TrackSequence(dataset, options.output.progress, wall, start, plan, &slam, &bad);
+  TrackSequence(dataset, options.output.progress, options.threads != 1, wall, start, plan, &slam, &bad);
   bad.LogSummary();
 
   const SlamStats& st = slam.stats();

@@ -43,7 +43,8 @@ SlamSystem::SlamSystem(const SlamOptions& options, const geometry::Rigid3d& cam_
       tracker_(options.tracking),
       map_(MapOptionsFrom(options.features)) {
   if (options.loop_closing.enabled) {
-    loop_closer_ = std::make_unique<loop::LoopCloser>(options.loop_closing, static_cast<std::uint64_t>(options.seed));
+    loop_closer_ =
+        std::make_unique<loop::LoopCloser>(options.loop_closing, static_cast<std::uint64_t>(options.seed));
   }
 }
 
@@ -57,8 +58,18 @@ geometry::Rigid3d SlamSystem::PredictPose(double t, Vec6* velocity) const {
   return geometry::Rigid3d::Exp(*velocity * (t - last_->first)) * last_->second;
 }
 
-mapping::Keyframe SlamSystem::MakeFrame(const io::Frame& frame, const Vec6& velocity, StageTimes* times,
-                                        FrameDepthImages* images) {
+SlamSystem::PreparedFrame SlamSystem::Prepare(io::Frame frame, double load_ms) const {
+  PreparedFrame p;
+  core::Stopwatch sw;
+  p.features = extractor_.Extract(frame.image);
+  p.features_ms = sw.ElapsedMs();
+  p.frame = std::move(frame);
+  p.load_ms = load_ms;
+  return p;
+}
+
+mapping::Keyframe SlamSystem::MakeFrame(const io::Frame& frame, features::FrameFeatures f,
+                                        const Vec6& velocity, StageTimes* times, FrameDepthImages* images) {
   core::Stopwatch sw;
   const geometry::EquirectCamera camera(frame.image.cols, frame.image.rows);
   std::vector<depth::ScanInput> scans;
@@ -75,7 +86,8 @@ mapping::Keyframe SlamSystem::MakeFrame(const io::Frame& frame, const Vec6& velo
   }
   depth::SparseDepth sparse = depth::ProjectScans(scans, camera, options_.depth.projection);
   if (options_.depth.drop_on_mask && extractor_.HasMaskImage()) {
-    stats_.lidar_on_mask += depth::DropMaskedSamples(extractor_.Mask(camera.width(), camera.height()), &sparse);
+    stats_.lidar_on_mask +=
+        depth::DropMaskedSamples(extractor_.Mask(camera.width(), camera.height()), &sparse);
   }
   depth::DenseDepth dense = densifier_->Densify(frame.image, sparse);
   if (options_.depth.ground_truth_depth) {
@@ -88,7 +100,6 @@ mapping::Keyframe SlamSystem::MakeFrame(const io::Frame& frame, const Vec6& velo
   images->dense = dense;
 
   sw.Reset();
-  features::FrameFeatures f = extractor_.Extract(frame.image);
   mapping::Keyframe kf;
   kf.frame = FrameId(static_cast<FrameId::value_type>(frame.index));
   kf.timestamp_s = frame.timestamp_s;
@@ -105,7 +116,7 @@ mapping::Keyframe SlamSystem::MakeFrame(const io::Frame& frame, const Vec6& velo
   }
   kf.landmarks.assign(kf.uv.size(), LandmarkId());
   stats_.sum_or_fraction += kf.uv.empty() ? 0.0 : static_cast<double>(with_range) / kf.uv.size();
-  times->features = sw.ElapsedMs();
+  times->features += sw.ElapsedMs();
   return kf;
 }
 
@@ -148,8 +159,9 @@ void SlamSystem::MeasureUp(const cv::Mat& image, mapping::Keyframe* kf) {
   // say nothing of the world's up.
   const cv::Mat mask = extractor_.Mask(grey.cols, grey.rows);
   // Predicted up: the world's up in this camera (its z before any measurement).
-  const Eigen::Vector3d predicted =
-      map_.UpInWorld() ? Eigen::Vector3d(kf->cam_from_world.rotation * *map_.UpInWorld()) : Eigen::Vector3d::UnitZ();
+  const Eigen::Vector3d predicted = map_.UpInWorld()
+                                        ? Eigen::Vector3d(kf->cam_from_world.rotation * *map_.UpInWorld())
+                                        : Eigen::Vector3d::UnitZ();
   // Before the first measurement the prediction is only the camera's z: a
   // camera mounted tilted, or a start on a slope, needs a wider gate.
   features::VerticalOptions vo = o.vertical;
@@ -174,16 +186,18 @@ void SlamSystem::MeasureUp(const cv::Mat& image, mapping::Keyframe* kf) {
 }
 
 bool SlamSystem::Initialise(mapping::Keyframe frame, const cv::Mat& image, FrameRecord* record) {
-  const size_t with_range = std::count_if(frame.ranges.begin(), frame.ranges.end(), [](double r) { return r > 0; });
+  const size_t with_range =
+      std::count_if(frame.ranges.begin(), frame.ranges.end(), [](double r) { return r > 0; });
   auto refuse = [&](size_t n, const char* what) {
-    HDPV_LOG_WARN("frame {}: no map started: {} {}, mapping.min_initial_landmarks is {}", record->id.value, n, what,
-                  options_.mapping.min_initial_landmarks);
+    HDPV_LOG_WARN("frame {}: no map started: {} {}, mapping.min_initial_landmarks is {}", record->id.value, n,
+                  what, options_.mapping.min_initial_landmarks);
     return false;
   };
   if (static_cast<int>(with_range) < options_.mapping.min_initial_landmarks)
     return refuse(with_range, "features with depth");
   const KeyframeId kf = map_.AddKeyframe(std::move(frame));
-  const std::vector<LandmarkId> created = mapping::CreateLandmarksFromDepth(map_, kf, options_.mapping.points);
+  const std::vector<LandmarkId> created =
+      mapping::CreateLandmarksFromDepth(map_, kf, options_.mapping.points);
   if (static_cast<int>(created.size()) < options_.mapping.min_initial_landmarks) {
     map_.EraseKeyframe(kf);
     return refuse(created.size(), "landmarks from depth");
@@ -199,8 +213,8 @@ bool SlamSystem::Initialise(mapping::Keyframe frame, const cv::Mat& image, Frame
   record->keyframe = true;
   record->reference = kf;
   record->cam_from_reference = geometry::Rigid3d();
-  HDPV_LOG_INFO("map segment {} started at frame {} with {} depth landmarks", stats_.segments, record->id.value,
-                created.size());
+  HDPV_LOG_INFO("map segment {} started at frame {} with {} depth landmarks", stats_.segments,
+                record->id.value, created.size());
   return true;
 }
 
@@ -212,7 +226,8 @@ void SlamSystem::InsertKeyframe(mapping::Keyframe frame, FrameRecord* record) {
     map_.UpdateDescriptor(id);
     map_.UpdateNormalAndDistance(id);
   }
-  stats_.landmarks_culled += map_.CullRecentLandmarks(&recent_landmarks_, kf, options_.mapping.landmark_culling);
+  stats_.landmarks_culled +=
+      map_.CullRecentLandmarks(&recent_landmarks_, kf, options_.mapping.landmark_culling);
   stats_.mapping_ms.update += sw.ElapsedMs();
   sw.Reset();
   const auto from_depth = mapping::CreateLandmarksFromDepth(map_, kf, options_.mapping.points);
@@ -259,11 +274,14 @@ void SlamSystem::CloseLoops(KeyframeId kf, FrameRecord* record, StageTimes* time
     }
     rec.result = r;
     loop_records_.push_back(rec);
-    HDPV_LOG_INFO("frame {}: loop {} keyframe {} -> {} (score {:.3f}, {} 3D inliers, {} pose inliers ({} above the road), "
-                  "scale {:.4f}, "
-                  "moved {:.2f} m, turned {:.2f} deg){}{}",
-                  record->id.value, r.closed ? "closed" : "rejected", r.query.value, r.candidate.value, r.bow_score,
-                  r.inliers, r.pose_inliers, r.structure_inliers, r.scale, r.correction_m, r.correction_deg, r.reason.empty() ? "" : ": ", r.reason);
+    HDPV_LOG_INFO(
+        "frame {}: loop {} keyframe {} -> {} (score {:.3f}, {} 3D inliers, {} pose inliers ({} above the "
+        "road), "
+        "scale {:.4f}, "
+        "moved {:.2f} m, turned {:.2f} deg){}{}",
+        record->id.value, r.closed ? "closed" : "rejected", r.query.value, r.candidate.value, r.bow_score,
+        r.inliers, r.pose_inliers, r.structure_inliers, r.scale, r.correction_m, r.correction_deg,
+        r.reason.empty() ? "" : ": ", r.reason);
   }
   if (!r.closed) return;
   // The keyframe moved: move the motion model with it, so the next
@@ -286,9 +304,11 @@ void SlamSystem::SkipFrame(size_t index, double timestamp_s) {
   ++stats_.frames_skipped;
 }
 
-void SlamSystem::ProcessFrame(const io::Frame& frame, double load_ms) {
+void SlamSystem::ProcessFrame(PreparedFrame prepared) {
+  const io::Frame& frame = prepared.frame;
   StageTimes times;
-  times.load = load_ms;
+  times.load = prepared.load_ms;
+  times.features = prepared.features_ms;
   ++stats_.frames;
   FrameRecord record;
   record.id = FrameId(static_cast<FrameId::value_type>(frame.index));
@@ -297,7 +317,7 @@ void SlamSystem::ProcessFrame(const io::Frame& frame, double load_ms) {
   Vec6 velocity;
   const geometry::Rigid3d predicted = PredictPose(frame.timestamp_s, &velocity);
   FrameDepthImages images;
-  mapping::Keyframe current = MakeFrame(frame, velocity, &times, &images);
+  mapping::Keyframe current = MakeFrame(frame, std::move(prepared.features), velocity, &times, &images);
   current.cam_from_world = predicted;
   record.cam_from_world = predicted;
 
@@ -316,10 +336,11 @@ void SlamSystem::ProcessFrame(const io::Frame& frame, double load_ms) {
     // the last frame-to-frame motion repeated is the fallback guess.
     std::vector<geometry::Rigid3d> extra;
     if (last_ && prev_) extra.push_back((last_->second * prev_->second.Inverse()) * last_->second);
-    const tracking::TrackResult tr = tracker_.Track(&map_, reference_, frames_since_keyframe_, &current, extra);
+    const tracking::TrackResult tr =
+        tracker_.Track(&map_, reference_, frames_since_keyframe_, &current, extra);
     if (tr.extra_guess > 0) {
-      HDPV_LOG_INFO("frame {}: tracked from the per-frame motion guess ({} inliers{})", frame.index, tr.inliers,
-                    tr.competing_guess_won ? ", more than the constant-velocity guess" : "");
+      HDPV_LOG_INFO("frame {}: tracked from the per-frame motion guess ({} inliers{})", frame.index,
+                    tr.inliers, tr.competing_guess_won ? ", more than the constant-velocity guess" : "");
     }
     times.tracking = sw.ElapsedMs();
     RecordFeatureDepth(current, images, frame.image, tr.ok, &record);

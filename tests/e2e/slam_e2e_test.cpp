@@ -148,14 +148,22 @@ TEST(SlamE2E, UtmOutputAnchoredAtTheFirstReferencePose) {
   EXPECT_NE(Read(out / "map_lidar.ply").find("UTM"), std::string::npos);
 }
 
+// Same config + seed: the same trajectory bytes for any thread count (1: all
+// on one thread, no prefetch; 4: more threads than cores, prefetch on) and
+// under a busy neighbour (two spinning processes for the run's length).
 TEST(SlamE2E, SameConfigAndSeedGiveTheSameTrajectory) {
   ASSERT_FALSE(Sequence().empty());
-  const fs::path a = kWork / "run_det_a", b = kWork / "run_det_b";
-  ASSERT_EQ(RunCmd(Slam(a, "--set dataset.last_frame=60")), 0);
-  ASSERT_EQ(RunCmd(Slam(b, "--set dataset.last_frame=60")), 0);
+  const fs::path a = kWork / "run_det_a", b = kWork / "run_det_b", c = kWork / "run_det_c";
+  ASSERT_EQ(RunCmd(Slam(a, "--set dataset.last_frame=60 --threads 1")), 0);
+  const std::string busy = "(yes >/dev/null & y1=$!; yes >/dev/null & y2=$!; " +
+                           Slam(b, "--set dataset.last_frame=60 --threads 4") + "; rc=$?; kill $y1 $y2; exit $rc)";
+  ASSERT_EQ(RunCmd(busy), 0);
+  ASSERT_EQ(RunCmd(Slam(c, "--set dataset.last_frame=60")), 0);
   const std::string ta = Read(a / "trajectory_tum.txt");
   EXPECT_GT(ta.size(), 1000u);
   EXPECT_EQ(ta, Read(b / "trajectory_tum.txt"));
+  EXPECT_EQ(ta, Read(c / "trajectory_tum.txt"));
+  EXPECT_EQ(Read(a / "map.ply"), Read(b / "map.ply"));
 }
 
 // PanoDARS end to end (network, PSO over both cores, Delaunay correction) on

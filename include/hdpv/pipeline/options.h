@@ -128,6 +128,10 @@ struct OutputOptions {
 
 struct SlamOptions {
   int seed = 1;  // seeds every RNG (RANSAC, PSO)
+  // Threads of the run (OpenCV's pool, and the prefetch of the next frame's
+  // decoding and features beside the tracking of this one): 0 = every core,
+  // 1 = all on the calling thread. The trajectory is the same for any value.
+  int threads = 0;
   io::DatasetOptions dataset;
   DepthStageOptions depth;
   features::FeatureExtractorOptions features;
@@ -144,6 +148,8 @@ struct SlamOptions {
   template <class V>
   void VisitFields(V& v) {
     v.Field("seed", seed, "seed of every random number generator");
+    v.Field("threads", threads,
+            "threads: 0 = every core, 1 = none beside the caller (the trajectory is the same for any value)");
     v.Field("log_level", log_level, "run.log: trace, debug, info, warn, error");
     v.Field("console_log_level", console_log_level,
             "stderr, besides the progress line: trace, debug, info, warn, error (hdpv_slam --verbose: trace)");

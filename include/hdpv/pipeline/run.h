@@ -21,8 +21,8 @@ struct RunRequest {
   int checkpoint_every = 0;
   // Continue the interrupted run this checkpoint (ReadCheckpoint) holds;
   // options must be its configuration (ParseSlamOptions of
-  // header.config_yaml; only log_level, console_log_level and
-  // output.progress may differ).
+  // header.config_yaml; only log_level, console_log_level,
+  // output.progress and threads may differ).
   std::optional<Checkpoint> resume;
 };
 

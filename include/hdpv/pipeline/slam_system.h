@@ -76,8 +76,22 @@ class SlamSystem {
   // ego vehicle; replaces features.mask_path's image.
   void SetFeatureMask(const cv::Mat& usable) { extractor_.SetMaskImage(usable); }
 
-  // Processes one loaded frame. load_ms is the time spent reading it.
-  void ProcessFrame(const io::Frame& frame, double load_ms);
+  // A loaded frame with its features. Extraction depends on the image and
+  // the mask only, never on what was tracked, so Prepare may run on another
+  // thread while the previous frame is processed (run.cpp prefetches one
+  // frame ahead): the result is the same bits either way. Thread-safe
+  // against ProcessFrame once the mask is set.
+  struct PreparedFrame {
+    io::Frame frame;
+    features::FrameFeatures features;
+    double load_ms = 0, features_ms = 0;
+  };
+  PreparedFrame Prepare(io::Frame frame, double load_ms) const;
+
+  // Processes one frame, in sequence order.
+  void ProcessFrame(PreparedFrame frame);
+  // The same with the features extracted here. load_ms: time spent reading it.
+  void ProcessFrame(const io::Frame& frame, double load_ms) { ProcessFrame(Prepare(frame, load_ms)); }
   // A frame that could not be read: recorded as skipped.
   void SkipFrame(size_t index, double timestamp_s);
 
@@ -107,8 +121,9 @@ class SlamSystem {
 
  private:
   geometry::Rigid3d PredictPose(double t, Eigen::Matrix<double, 6, 1>* velocity) const;
-  mapping::Keyframe MakeFrame(const io::Frame& frame, const Eigen::Matrix<double, 6, 1>& velocity,
-                              StageTimes* times, FrameDepthImages* images);
+  mapping::Keyframe MakeFrame(const io::Frame& frame, features::FrameFeatures features,
+                              const Eigen::Matrix<double, 6, 1>& velocity, StageTimes* times,
+                              FrameDepthImages* images);
   // The features' depth sources into the record, and the snapshot when the
   // frame is one of snapshot_frames_; tracked: the frame's landmarks are matches.
   void RecordFeatureDepth(const mapping::Keyframe& frame, const FrameDepthImages& images,
