@@ -7,28 +7,30 @@
 
 namespace hdpv::loop {
 
-KeyframeDatabase::KeyframeDatabase(KeyframeDatabaseOptions options) : options_(options) {
-  options_.Check();
-}
+KeyframeDatabase::KeyframeDatabase(KeyframeDatabaseOptions options) : options_(options) { options_.Check(); }
 
 void KeyframeDatabase::Add(KeyframeId keyframe, const BowVector& bow) {
   HDPV_CHECK(keyframe.Valid(), "invalid keyframe id");
   HDPV_CHECK(!Contains(keyframe), "keyframe " << keyframe << " is already in the database");
-  for (const BowEntry& e : bow) index_[e.word].push_back({keyframe, e.weight});
-  bows_.emplace(keyframe, bow);
+  std::vector<WordId>& words = words_[keyframe];
+  words.reserve(bow.size());
+  for (const BowEntry& e : bow) {
+    index_[e.word].push_back({keyframe, e.weight});
+    words.push_back(e.word);
+  }
 }
 
 void KeyframeDatabase::Erase(KeyframeId keyframe) {
-  const auto it = bows_.find(keyframe);
-  if (it == bows_.end()) return;
-  for (const BowEntry& e : it->second) {
-    auto& list = index_[e.word];
-    list.erase(std::remove_if(list.begin(), list.end(),
-                              [&](const Posting& p) { return p.keyframe == keyframe; }),
-               list.end());
-    if (list.empty()) index_.erase(e.word);
+  const auto it = words_.find(keyframe);
+  if (it == words_.end()) return;
+  for (const WordId word : it->second) {
+    auto& list = index_[word];
+    list.erase(
+        std::remove_if(list.begin(), list.end(), [&](const Posting& p) { return p.keyframe == keyframe; }),
+        list.end());
+    if (list.empty()) index_.erase(word);
   }
-  bows_.erase(it);
+  words_.erase(it);
 }
 
 std::vector<LoopCandidate> KeyframeDatabase::Query(const BowVector& bow,

@@ -442,11 +442,6 @@ LoopResult LoopCloser::Process(mapping::Map* map, KeyframeId kf) {
     return result;
   }
   const Indexed& ix = Index(*map, kf);
-  {
-    mapping::Keyframe& k = map->MutableKeyframe(kf);
-    k.bow.clear();
-    for (const BowEntry& e : ix.bow) k.bow[static_cast<int>(e.word)] = e.weight;
-  }
 
   std::vector<std::pair<KeyframeId, bool>> candidates;
   ++since_last_loop_;

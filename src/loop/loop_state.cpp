@@ -29,8 +29,8 @@ BowVector ReadBow(core::BinaryReader* r) {
 }
 
 template <class Map>
-std::vector<KeyframeId> SortedKeys(const Map& m) {
-  std::vector<KeyframeId> keys;
+std::vector<typename Map::key_type> SortedKeys(const Map& m) {
+  std::vector<typename Map::key_type> keys;
   keys.reserve(m.size());
   for (const auto& entry : m) keys.push_back(entry.first);
   std::sort(keys.begin(), keys.end());
@@ -40,24 +40,36 @@ std::vector<KeyframeId> SortedKeys(const Map& m) {
 }  // namespace
 
 void KeyframeDatabase::Save(core::BinaryWriter* w) const {
-  // The inverted index is rebuilt from the vectors: a keyframe's score sums
-  // its common words in the query's word order, whatever the posting order.
-  w->Size(bows_.size());
-  for (const KeyframeId kf : SortedKeys(bows_)) {
-    mapping::WriteId(w, kf);
-    WriteBow(w, bows_.at(kf));
+  // The inverted lists as they are (word order, then posting order); each
+  // keyframe's word list is rebuilt from them.
+  w->Size(index_.size());
+  for (const WordId word : SortedKeys(index_)) {
+    const std::vector<Posting>& list = index_.at(word);
+    w->Pod(word);
+    w->Size(list.size());
+    for (const Posting& p : list) {
+      mapping::WriteId(w, p.keyframe);
+      w->Pod(p.weight);
+    }
   }
 }
 
 void KeyframeDatabase::Load(core::BinaryReader* r) {
   index_.clear();
-  bows_.clear();
-  const size_t n = r->Size(sizeof(KeyframeId::value_type));
+  words_.clear();
+  const size_t n = r->Size(sizeof(WordId) + sizeof(std::uint64_t));
   for (size_t i = 0; i < n; ++i) {
-    const KeyframeId kf = mapping::ReadId<KeyframeId>(r);
-    if (!kf.Valid() || Contains(kf))
-      r->Fail("corrupt keyframe database: keyframe " + std::to_string(kf.value));
-    Add(kf, ReadBow(r));
+    const WordId word = r->Pod<WordId>();
+    std::vector<Posting>& list = index_[word];
+    if (!list.empty()) r->Fail("corrupt keyframe database: word " + std::to_string(word) + " twice");
+    list.resize(r->Size(sizeof(KeyframeId::value_type) + sizeof(double)));
+    for (Posting& p : list) {
+      p.keyframe = mapping::ReadId<KeyframeId>(r);
+      p.weight = r->Pod<double>();
+      if (!p.keyframe.Valid()) r->Fail("corrupt keyframe database: invalid keyframe id");
+      words_[p.keyframe].push_back(word);
+    }
+    if (list.empty()) r->Fail("corrupt keyframe database: empty list of word " + std::to_string(word));
   }
 }
 

@@ -35,11 +35,6 @@ void WriteKeyframe(core::BinaryWriter* w, const Keyframe& kf) {
   w->Pod(kf.up_sigma_rad);
   WriteId(w, kf.parent);
   WriteIds(w, kf.loop_edges);
-  w->Size(kf.bow.size());
-  for (const auto& [word, weight] : kf.bow) {
-    w->Pod(word);
-    w->Pod(weight);
-  }
 }
 
 Keyframe ReadKeyframe(core::BinaryReader* r) {
@@ -63,11 +58,6 @@ Keyframe ReadKeyframe(core::BinaryReader* r) {
   kf.up_sigma_rad = r->Pod<double>();
   kf.parent = ReadId<KeyframeId>(r);
   kf.loop_edges = ReadIds<KeyframeId>(r);
-  const size_t words = r->Size(sizeof(int) + sizeof(double));
-  for (size_t i = 0; i < words; ++i) {
-    const int word = r->Pod<int>();
-    kf.bow[word] = r->Pod<double>();
-  }
   const size_t n = kf.bearings.size();
   if (kf.keypoints.size() != n || kf.uv.size() != n || kf.ranges.size() != n || kf.landmarks.size() != n ||
       static_cast<size_t>(kf.descriptors.rows) != n)

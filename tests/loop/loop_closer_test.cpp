@@ -173,7 +173,8 @@ TEST(LoopCloser, ClosesDriftedRingAndFusesLandmarks) {
     error_before = MaxCentreError(map, ring, ids);
     const size_t landmarks_before = map.NumLandmarks();
     const LoopResult r = closer.Process(&map, ids.back());
-    EXPECT_EQ(map.keyframe(ids.back()).bow.empty(), false);
+    ASSERT_NE(closer.Bow(ids.back()), nullptr);
+    EXPECT_FALSE(closer.Bow(ids.back())->empty());
     if (r.closed) {
       closed = r;
       EXPECT_LT(map.NumLandmarks(), landmarks_before);
@@ -400,15 +401,16 @@ TEST(LoopCloser, DisabledAndEmptyDatabase) {
   EXPECT_FALSE(r0.detected);
   EXPECT_FALSE(r0.closed);
   EXPECT_EQ(r0.reason, "disabled");
-  EXPECT_TRUE(map.keyframe(k0).bow.empty());
+  EXPECT_EQ(disabled.Bow(k0), nullptr);
 
   LoopCloser closer(TestOptions(), 1, TrainOn(ring));
   const LoopResult r1 = closer.Process(&map, k0);
   EXPECT_FALSE(r1.detected);
   EXPECT_EQ(r1.reason, "empty database");
-  EXPECT_FALSE(map.keyframe(k0).bow.empty());
+  ASSERT_NE(closer.Bow(k0), nullptr);
+  EXPECT_FALSE(closer.Bow(k0)->empty());
   double sum = 0;
-  for (const auto& [w, v] : map.keyframe(k0).bow) sum += v;
+  for (const BowEntry& e : *closer.Bow(k0)) sum += e.weight;
   EXPECT_NEAR(sum, 1.0, 1e-9);
   // A second, covisible and recent keyframe: no candidate.
   const LoopResult r2 = closer.Process(&map, mapper.Add(&map, 1));

@@ -26,7 +26,7 @@ Map StreetMap() {
   }
   map.MutableKeyframe(KeyframeId(2)).up_in_cam = Eigen::Vector3d(0.01, 0.02, 1).normalized();
   map.MutableKeyframe(KeyframeId(2)).up_sigma_rad = 0.004;
-  map.MutableKeyframe(KeyframeId(3)).bow = {{4, 0.25}, {9, 0.75}};
+  map.MutableKeyframe(KeyframeId(3)).loop_edges = {KeyframeId(0)};
   map.SetUpInWorld(Eigen::Vector3d(0, 0.01, 1));
   map.EraseKeyframe(KeyframeId(5));
   return map;
@@ -54,7 +54,7 @@ TEST(MapIo, LoadRestoresTheMapBitForBit) {
     EXPECT_EQ(k.landmarks, kf.landmarks);
     EXPECT_EQ(k.parent, kf.parent);
     EXPECT_EQ(cv::norm(k.descriptors, kf.descriptors, cv::NORM_HAMMING), 0);
-    EXPECT_EQ(k.bow, kf.bow);
+    EXPECT_EQ(k.loop_edges, kf.loop_edges);
   }
   EXPECT_EQ(*loaded.UpInWorld(), *map.UpInWorld());
   loaded.CheckConsistency();

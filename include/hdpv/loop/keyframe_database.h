@@ -42,8 +42,8 @@ class KeyframeDatabase {
   void Add(KeyframeId keyframe, const BowVector& bow);
   // No-op when absent.
   void Erase(KeyframeId keyframe);
-  bool Contains(KeyframeId keyframe) const { return bows_.count(keyframe) > 0; }
-  size_t size() const { return bows_.size(); }
+  bool Contains(KeyframeId keyframe) const { return words_.count(keyframe) > 0; }
+  size_t size() const { return words_.size(); }
 
   // Keyframes sharing words with bow, not in exclude (the query itself, its
   // recent neighbours and covisible keyframes), with score >= min_score (e.g.
@@ -64,7 +64,8 @@ class KeyframeDatabase {
   };
   KeyframeDatabaseOptions options_;
   std::unordered_map<WordId, std::vector<Posting>> index_;
-  std::unordered_map<KeyframeId, BowVector> bows_;
+  // Each keyframe's words (for Erase); the weights live in the postings only.
+  std::unordered_map<KeyframeId, std::vector<WordId>> words_;
 };
 
 struct LoopConsistencyOptions {

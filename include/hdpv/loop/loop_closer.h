@@ -38,7 +38,8 @@ struct LoopEssentialGraphOptions {
   int covisibility_min_weight = 100;  // shared landmarks for a covisibility edge (ORB-SLAM: 100)
   bool use_covisibility = true;       // strong covisibility edges besides the spanning tree
   bool use_loop_edges = true;         // previous loops' edges (the new loop's always join)
-  double new_loop_weight = 10;        // information of the new loop connections (others: identity); verified by RANSAC
+  double new_loop_weight =
+      10;  // information of the new loop connections (others: identity); verified by RANSAC
   optim::Sim3PoseGraphOptions solver;
 
   template <class V>
@@ -54,12 +55,13 @@ struct LoopEssentialGraphOptions {
 
 struct LoopClosingOptions {
   bool enabled = true;
-  std::string vocabulary;  // empty: DefaultVocabularyPath()
+  std::string vocabulary;          // empty: DefaultVocabularyPath()
   int direct_index_levels_up = 2;  // guided matching under vocabulary nodes this far above the words
 
   // Place recognition.
   double min_score = 0.01;  // BoW L1 score floor for a candidate
-  bool covisible_min_score = true;  // also require >= the lowest score of the query's covisible keyframes (ORB-SLAM)
+  bool covisible_min_score =
+      true;  // also require >= the lowest score of the query's covisible keyframes (ORB-SLAM)
   // "Covisible" for the exclusion and the score floor: sharing at least this
   // many landmarks (ORB-SLAM's connection threshold). A single shared landmark
   // is too weak: in a town of repeated facades stray matches link the query
@@ -87,19 +89,20 @@ struct LoopClosingOptions {
   LoopConsistencyOptions consistency;
 
   // Geometric verification.
-  int max_hamming = 50;        // descriptor match threshold (bits of 256)
-  double ratio = 0.8;          // best / second-best distance
-  int min_matches = 12;        // 3D-3D matches needed before RANSAC (the projection check decides)
+  int max_hamming = 50;           // descriptor match threshold (bits of 256)
+  double ratio = 0.8;             // best / second-best distance
+  int min_matches = 12;           // 3D-3D matches needed before RANSAC (the projection check decides)
   bool query_depth_first = true;  // query side from its own depth where it has one (else its landmark)
-  Sim3RansacOptions ransac;    // defaults tightened in the constructor below
-  double max_rotation_deg = 0; // > 0: reject larger loop rotations (0: any; opposite-direction revisits turn ~180)
+  Sim3RansacOptions ransac;       // defaults tightened in the constructor below
+  double max_rotation_deg =
+      0;  // > 0: reject larger loop rotations (0: any; opposite-direction revisits turn ~180)
   // Projection check of the 3D-3D hypothesis (ORB-SLAM's SearchBySim3 +
   // OptimizeSim3 + SearchByProjection; rigid, since depth is metric): the
   // candidate group's landmarks are projected into the query with it, matched
   // in a window, the query pose is optimised against them, searched again from
   // the optimised pose and re-optimised. Only this many bearing inliers, spread
   // over the whole panorama, accept the loop.
-  double projection_radius_px = 15;     // first window (px at 1024 width, octave 0); the second is a third
+  double projection_radius_px = 15;  // first window (px at 1024 width, octave 0); the second is a third
   int projection_max_hamming = 50;
   double projection_ratio = 0.8;
   // 70: over the 9 runs of docs/results.md every place > 50 m away reached at
@@ -145,19 +148,25 @@ struct LoopClosingOptions {
   void VisitFields(V& v) {
     v.Field("enabled", enabled, "detect and close loops");
     v.Field("vocabulary", vocabulary, "vocabulary file (empty: the committed data/vocab one)");
-    v.Field("direct_index_levels_up", direct_index_levels_up, "guided matching under nodes this far above the words");
+    v.Field("direct_index_levels_up", direct_index_levels_up,
+            "guided matching under nodes this far above the words");
     v.Field("min_score", min_score, "BoW score floor for a candidate");
     v.Field("covisible_min_score", covisible_min_score, "require >= lowest score of the covisible keyframes");
     v.Field("covisible_min_weight", covisible_min_weight, "shared landmarks that make a keyframe covisible");
-    v.Field("exclude_recent_keyframes", exclude_recent_keyframes, "the last N keyframes are never candidates");
+    v.Field("exclude_recent_keyframes", exclude_recent_keyframes,
+            "the last N keyframes are never candidates");
     v.Field("min_time_gap_s", min_time_gap_s, "s, candidates must be at least this far in time");
     v.Field("cooldown_keyframes", cooldown_keyframes, "keyframes after a closure before detecting again");
-    v.Field("candidate_group_size", candidate_group_size, "candidate + best covisible keyframes matched against");
+    v.Field("candidate_group_size", candidate_group_size,
+            "candidate + best covisible keyframes matched against");
     v.Field("max_verified", max_verified, "consistent candidates verified per keyframe");
-    v.Field("spatial_candidates", spatial_candidates, "candidates near the estimated pose verified per keyframe (0: off)");
+    v.Field("spatial_candidates", spatial_candidates,
+            "candidates near the estimated pose verified per keyframe (0: off)");
     v.Field("spatial_radius_m", spatial_radius_m, "m, search radius of spatial candidates (constant part)");
-    v.Field("spatial_radius_fraction", spatial_radius_fraction, "search radius growth per metre of path since them");
-    v.Field("prior_radius_scale", prior_radius_scale, "projection window scale when starting from the estimate");
+    v.Field("spatial_radius_fraction", spatial_radius_fraction,
+            "search radius growth per metre of path since them");
+    v.Field("prior_radius_scale", prior_radius_scale,
+            "projection window scale when starting from the estimate");
     v.Section("database", database);
     v.Section("consistency", consistency);
     v.Field("max_hamming", max_hamming, "descriptor match threshold (bits)");
@@ -173,12 +182,14 @@ struct LoopClosingOptions {
     v.Field("min_pose_inliers", min_pose_inliers, "bearing inliers of the optimised query pose to accept");
     v.Field("structure_min_z_m", structure_min_z_m,
             "m, query camera frame (z up): pose inliers above this are on structure, not the road");
-    v.Field("min_structure_inliers", min_structure_inliers, "pose inliers on structure to accept (0: no check)");
+    v.Field("min_structure_inliers", min_structure_inliers,
+            "pose inliers on structure to accept (0: no check)");
     v.Section("pose", pose);
     v.Field("max_correction_m", max_correction_m, "m, largest plausible query correction (constant part)");
     v.Field("max_correction_fraction", max_correction_fraction,
             "largest plausible correction per metre of path since the candidate");
-    v.Field("max_correction_deg", max_correction_deg, "deg, largest plausible query rotation correction (constant part)");
+    v.Field("max_correction_deg", max_correction_deg,
+            "deg, largest plausible query rotation correction (constant part)");
     v.Field("max_correction_deg_per_km", max_correction_deg_per_km,
             "largest plausible rotation correction per km of path since the candidate (deg)");
     v.Section("pose_graph", pose_graph);
@@ -193,27 +204,27 @@ struct LoopResult {
   bool detected = false;  // a consistent candidate reached geometric verification
   bool closed = false;    // verified and the correction applied
   KeyframeId query;
-  KeyframeId candidate;   // the verified (or best rejected) candidate
+  KeyframeId candidate;  // the verified (or best rejected) candidate
   double bow_score = 0;
-  int candidates = 0;     // database candidates after exclusion
-  int matches = 0;        // descriptor matches of the candidate
-  int inliers = 0;        // Sim(3) RANSAC inliers
-  int pose_inliers = 0;   // projection check inliers
-  int pose_matches = 0;   // projection check matches the pose was optimised on
-  int structure_inliers = 0;  // pose inliers above the road (see min_structure_inliers)
+  int candidates = 0;                    // database candidates after exclusion
+  int matches = 0;                       // descriptor matches of the candidate
+  int inliers = 0;                       // Sim(3) RANSAC inliers
+  int pose_inliers = 0;                  // projection check inliers
+  int pose_matches = 0;                  // projection check matches the pose was optimised on
+  int structure_inliers = 0;             // pose inliers above the road (see min_structure_inliers)
   geometry::Sim3d candidate_from_query;  // of the verified (or best rejected) candidate
-  double scale = 1;       // estimated Sim(3) scale (metric depth: ~1)
-  double rms_m = 0;       // RANSAC inlier rms
-  int fused = 0;          // landmarks fused or linked
+  double scale = 1;                      // estimated Sim(3) scale (metric depth: ~1)
+  double rms_m = 0;                      // RANSAC inlier rms
+  int fused = 0;                         // landmarks fused or linked
   int graph_vertices = 0;
   int graph_edges = 0;
   bool graph_usable = false;
-  double correction_m = 0;  // how far the query keyframe moved
+  double correction_m = 0;    // how far the query keyframe moved
   double correction_deg = 0;  // how far the projection check turned the query (deg)
-  double time_s = 0;        // whole Process()
+  double time_s = 0;          // whole Process()
   double pose_graph_s = 0;
   double ba_s = 0;
-  std::string reason;       // why not closed (empty when closed)
+  std::string reason;  // why not closed (empty when closed)
 };
 
 // (1 px / map's keypoint sigma)^2: turns a chi2 threshold stated at a 1 px
@@ -240,10 +251,10 @@ struct LoopVerification {
 };
 // from_pose_prior: when the 3D-3D stage fails, run the projection check from
 // the current pose estimate (spatial candidates).
-LoopVerification VerifyLoopCandidate(const mapping::Map& map, const Vocabulary& vocabulary,
-                                     KeyframeId query, const FeatureVector& query_features,
-                                     KeyframeId candidate, const LoopClosingOptions& options,
-                                     std::uint64_t seed, bool from_pose_prior = false);
+LoopVerification VerifyLoopCandidate(const mapping::Map& map, const Vocabulary& vocabulary, KeyframeId query,
+                                     const FeatureVector& query_features, KeyframeId candidate,
+                                     const LoopClosingOptions& options, std::uint64_t seed,
+                                     bool from_pose_prior = false);
 
 struct LoopCorrectionStats {
   int connected = 0;  // query + covisible keyframes moved by the propagated correction
@@ -279,6 +290,11 @@ class LoopCloser {
   void LoadState(core::BinaryReader* r);
 
   const Vocabulary& vocabulary() const { return vocabulary_; }
+  // The keyframe's BoW vector once Process has seen it (nullptr before).
+  const BowVector* Bow(KeyframeId kf) const {
+    const auto it = indexed_.find(kf);
+    return it == indexed_.end() ? nullptr : &it->second.bow;
+  }
   const LoopClosingOptions& options() const { return options_; }
   int loops_detected() const { return loops_detected_; }
   int loops_closed() const { return loops_closed_; }

@@ -38,8 +38,6 @@ struct Keyframe {
   KeyframeId parent;
   // Loop edges, for the loop closer; a keyframe with loop edges is not culled.
   std::vector<KeyframeId> loop_edges;
-  // Bag-of-words vector (word id -> weight), filled by the loop closer.
-  std::map<int, double> bow;
 
   int NumFeatures() const { return static_cast<int>(bearings.size()); }
   int NumLandmarks() const;
