@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <unordered_set>
 
@@ -12,7 +13,6 @@
 #include "hdpv/core/error.h"
 #include "hdpv/geometry/rigid3.h"
 #include "hdpv/tracking/projection_matcher.h"
-
 
 namespace hdpv::loop {
 namespace {
@@ -23,9 +23,7 @@ double Seconds(std::chrono::steady_clock::time_point t0) {
 
 }  // namespace
 
-std::filesystem::path DefaultVocabularyPath() {
-  return core::DataDir() / "vocab" / "orb_k10_l4.voc";
-}
+std::filesystem::path DefaultVocabularyPath() { return core::DataDir() / "vocab" / "orb_k10_l4.voc"; }
 
 void LoopEssentialGraphOptions::Check() const {
   core::CheckOption(covisibility_min_weight >= 1, "covisibility_min_weight", "must be >= 1");
@@ -46,7 +44,7 @@ LoopClosingOptions::LoopClosingOptions() {
   ransac.relative_threshold = 0.02;
   consistency.min_consecutive = 2;
   ba.max_window_keyframes = 20;
-  ba.solver.refine_iterations = 10;  // the loop BA as measured before local BA dropped the stage
+  ba.solver.refine_iterations = 10;       // the loop BA as measured before local BA dropped the stage
   pose_graph.solver.max_iterations = 20;  // as ORB-SLAM; the propagated correction starts it close
   // One Ceres thread: with more, each thread sums the cost and gradient of
   // the residual blocks it happened to take, so their last bits (and, rarely,
@@ -108,7 +106,6 @@ Vocabulary LoadVocabulary(const LoopClosingOptions& options) {
   return Vocabulary::Load(path);  // InputError naming the file
 }
 
-
 // Keyframes up to time t, latest first, each with the path length along the
 // keyframes (by time) from it to the latest.
 std::vector<std::pair<KeyframeId, double>> PathsBackFrom(const mapping::Map& map, double t) {
@@ -121,7 +118,8 @@ std::vector<std::pair<KeyframeId, double>> PathsBackFrom(const mapping::Map& map
   double path = 0;
   for (size_t i = by_time.size(); i-- > 0;) {
     if (i + 1 < by_time.size()) {
-      path += (map.keyframe(by_time[i].second).CentreInWorld() - map.keyframe(by_time[i + 1].second).CentreInWorld())
+      path += (map.keyframe(by_time[i].second).CentreInWorld() -
+               map.keyframe(by_time[i + 1].second).CentreInWorld())
                   .norm();
     }
     out.emplace_back(by_time[i].second, path);
@@ -141,8 +139,9 @@ double PathLength(const mapping::Map& map, KeyframeId a, KeyframeId b) {
 // The projection check (see LoopClosingOptions): from v.candidate_from_query
 // (the RANSAC hypothesis) to an accepted rigid loop with its 2D-3D inliers.
 LoopVerification CheckByProjection(const mapping::Map& map, KeyframeId query, KeyframeId candidate,
-                                   const std::vector<LandmarkId>& landmarks, const LoopClosingOptions& options,
-                                   LoopVerification v, double radius_scale = 1.0) {
+                                   const std::vector<LandmarkId>& landmarks,
+                                   const LoopClosingOptions& options, LoopVerification v,
+                                   double radius_scale = 1.0) {
   const mapping::Keyframe& q = map.keyframe(query);
   const mapping::Keyframe& c = map.keyframe(candidate);
   const geometry::Sim3d hyp = v.candidate_from_query.Inverse() * geometry::Sim3d(c.cam_from_world);
@@ -200,7 +199,8 @@ LoopVerification CheckByProjection(const mapping::Map& map, KeyframeId query, Ke
                std::to_string(allowed_deg) + " deg";
     return v;
   }
-  v.candidate_from_query = geometry::Sim3d(c.cam_from_world) * geometry::Sim3d(probe.cam_from_world).Inverse();
+  v.candidate_from_query =
+      geometry::Sim3d(c.cam_from_world) * geometry::Sim3d(probe.cam_from_world).Inverse();
   v.matches.clear();
   for (int f = 0; f < probe.NumFeatures(); ++f) {
     if (probe.landmarks[f].Valid()) v.matches.emplace_back(f, probe.landmarks[f]);
@@ -251,8 +251,8 @@ std::vector<std::pair<KeyframeId, bool>> LoopCloser::DetectCandidates(const mapp
   for (const auto& [n, w] : map.Covisible(kf, options_.covisible_min_weight)) {
     exclude.insert(n);
     if (options_.covisible_min_score && database_.Contains(n)) {
-      min_score = std::min(min_score == options_.min_score ? 1.0 : min_score,
-                           ScoreL1(bow, Index(map, n).bow));
+      min_score =
+          std::min(min_score == options_.min_score ? 1.0 : min_score, ScoreL1(bow, Index(map, n).bow));
     }
   }
   min_score = std::max(min_score, options_.min_score);
@@ -272,7 +272,8 @@ std::vector<std::pair<KeyframeId, bool>> LoopCloser::DetectCandidates(const mapp
   std::vector<CandidateGroup> groups;
   for (const LoopCandidate& c : found) {
     CandidateGroup g{c.keyframe, {c.keyframe}};
-    for (KeyframeId n : map.BestCovisible(c.keyframe, options_.candidate_group_size - 1)) g.members.push_back(n);
+    for (KeyframeId n : map.BestCovisible(c.keyframe, options_.candidate_group_size - 1))
+      g.members.push_back(n);
     groups.push_back(std::move(g));
   }
   const std::vector<KeyframeId> consistent = consistency_.Update(groups);
@@ -309,10 +310,10 @@ std::vector<std::pair<KeyframeId, bool>> LoopCloser::DetectCandidates(const mapp
   return out;
 }
 
-LoopVerification VerifyLoopCandidate(const mapping::Map& map, const Vocabulary& vocabulary,
-                                     KeyframeId query, const FeatureVector& query_features,
-                                     KeyframeId candidate, const LoopClosingOptions& options,
-                                     std::uint64_t seed, bool from_pose_prior) {
+LoopVerification VerifyLoopCandidate(const mapping::Map& map, const Vocabulary& vocabulary, KeyframeId query,
+                                     const FeatureVector& query_features, KeyframeId candidate,
+                                     const LoopClosingOptions& options, std::uint64_t seed,
+                                     bool from_pose_prior) {
   LoopVerification v;
   v.candidate = candidate;
   const mapping::Keyframe& q = map.keyframe(query);
@@ -354,7 +355,8 @@ LoopVerification VerifyLoopCandidate(const mapping::Map& map, const Vocabulary& 
     return v;
   }
   cv::Mat lm_desc(static_cast<int>(lms.size()), 32, CV_8U);
-  for (size_t i = 0; i < lms.size(); ++i) map.landmark(lms[i]).descriptor.copyTo(lm_desc.row(static_cast<int>(i)));
+  for (size_t i = 0; i < lms.size(); ++i)
+    std::memcpy(lm_desc.ptr(static_cast<int>(i)), map.landmark(lms[i]).descriptor.data(), 32);
   const std::vector<Descriptor> ld = DescriptorsFromMat(lm_desc);
   const std::vector<Descriptor> qd = DescriptorsFromMat(q.descriptors);
   BowVector unused;
@@ -367,14 +369,24 @@ LoopVerification VerifyLoopCandidate(const mapping::Map& map, const Vocabulary& 
   auto qi = query_features.begin();
   auto li = lm_features.begin();
   while (qi != query_features.end() && li != lm_features.end()) {
-    if (qi->first < li->first) { ++qi; continue; }
-    if (li->first < qi->first) { ++li; continue; }
+    if (qi->first < li->first) {
+      ++qi;
+      continue;
+    }
+    if (li->first < qi->first) {
+      ++li;
+      continue;
+    }
     for (int f : qi->second) {
       int best = 257, second = 257, best_l = -1;
       for (int l : li->second) {
         const int d = HammingDistance(qd[f], ld[l]);
-        if (d < best) { second = best; best = d; best_l = l; }
-        else if (d < second) second = d;
+        if (d < best) {
+          second = best;
+          best = d;
+          best_l = l;
+        } else if (d < second)
+          second = d;
       }
       if (best_l < 0 || best > options.max_hamming || best >= options.ratio * second) continue;
       auto it = best_of_landmark.find(best_l);
@@ -395,10 +407,14 @@ LoopVerification VerifyLoopCandidate(const mapping::Map& map, const Vocabulary& 
     const mapping::Landmark* own = q.landmarks[f].Valid() ? map.FindLandmark(q.landmarks[f]) : nullptr;
     // The query's own depth is measured in its frame, so it carries none of
     // the drift accumulated between the keyframes that made its landmarks.
-    if (options.query_depth_first && q.ranges[f] > 0) a = q.bearings[f] * q.ranges[f];
-    else if (own != nullptr) a = q.cam_from_world * own->p_in_world;
-    else if (q.ranges[f] > 0) a = q.bearings[f] * q.ranges[f];
-    else continue;
+    if (options.query_depth_first && q.ranges[f] > 0)
+      a = q.bearings[f] * q.ranges[f];
+    else if (own != nullptr)
+      a = q.cam_from_world * own->p_in_world;
+    else if (q.ranges[f] > 0)
+      a = q.bearings[f] * q.ranges[f];
+    else
+      continue;
     pa.push_back(a);
     pb.push_back(c.cam_from_world * map.landmark(lms[l]).p_in_world);
     v.matches.emplace_back(f, lms[l]);
@@ -433,7 +449,8 @@ LoopVerification VerifyLoopCandidate(const mapping::Map& map, const Vocabulary& 
 }
 
 LoopResult LoopCloser::Process(mapping::Map* map, KeyframeId kf) {
-  HDPV_CHECK(map != nullptr && map->HasKeyframe(kf), "LoopCloser::Process: keyframe " << kf << " not in the map");
+  HDPV_CHECK(map != nullptr && map->HasKeyframe(kf),
+             "LoopCloser::Process: keyframe " << kf << " not in the map");
   const auto t0 = std::chrono::steady_clock::now();
   LoopResult result;
   result.query = kf;

@@ -10,9 +10,22 @@
 
 namespace hdpv::mapping {
 
-const char* ToString(LandmarkOrigin o) {
-  return o == LandmarkOrigin::kDepth ? "depth" : "triangulation";
+OrbDescriptor& OrbDescriptor::operator=(const cv::Mat& row) {
+  HDPV_CHECK(row.rows == 1 && row.cols == 32 && row.type() == CV_8U,
+             "an ORB descriptor is a 1 x 32 CV_8U row");
+  std::memcpy(bytes.data(), row.ptr<std::uint8_t>(0), bytes.size());
+  valid = true;
+  return *this;
 }
+
+cv::Mat OrbDescriptor::AsMat() const {
+  if (!valid) return cv::Mat();
+  cv::Mat m(1, 32, CV_8U);
+  std::memcpy(m.data, bytes.data(), bytes.size());
+  return m;
+}
+
+const char* ToString(LandmarkOrigin o) { return o == LandmarkOrigin::kDepth ? "depth" : "triangulation"; }
 
 const Observation* Landmark::ObservationIn(KeyframeId kf) const {
   for (const Observation& o : observations) {
@@ -22,18 +35,18 @@ const Observation* Landmark::ObservationIn(KeyframeId kf) const {
 }
 
 int Keyframe::NumLandmarks() const {
-  return static_cast<int>(std::count_if(landmarks.begin(), landmarks.end(),
-                                        [](LandmarkId id) { return id.Valid(); }));
+  return static_cast<int>(
+      std::count_if(landmarks.begin(), landmarks.end(), [](LandmarkId id) { return id.Valid(); }));
 }
 
 void Keyframe::CheckSizes() const {
   const size_t n = bearings.size();
-  HDPV_CHECK(keypoints.size() == n && uv.size() == n && ranges.size() == n &&
-                 landmarks.size() == n && static_cast<size_t>(descriptors.rows) == n,
-             "keyframe " << id << ": per-feature arrays differ in length (bearings " << n
-                         << ", keypoints " << keypoints.size() << ", uv " << uv.size()
-                         << ", ranges " << ranges.size() << ", landmarks " << landmarks.size()
-                         << ", descriptors " << descriptors.rows << ")");
+  HDPV_CHECK(keypoints.size() == n && uv.size() == n && ranges.size() == n && landmarks.size() == n &&
+                 static_cast<size_t>(descriptors.rows) == n,
+             "keyframe " << id << ": per-feature arrays differ in length (bearings " << n << ", keypoints "
+                         << keypoints.size() << ", uv " << uv.size() << ", ranges " << ranges.size()
+                         << ", landmarks " << landmarks.size() << ", descriptors " << descriptors.rows
+                         << ")");
 }
 
 void MapOptions::Check() const {
@@ -118,9 +131,9 @@ bool Map::AddObservation(LandmarkId lm_id, KeyframeId kf_id, int feature) {
   HDPV_CHECK(feature >= 0 && feature < static_cast<int>(kf.landmarks.size()),
              "keyframe " << kf_id << ": feature " << feature << " out of range");
   if (lm.ObservationIn(kf_id)) return false;
-  HDPV_CHECK(!kf.landmarks[feature].Valid(),
-             "keyframe " << kf_id << " feature " << feature << " already sees landmark "
-                         << kf.landmarks[feature]);
+  HDPV_CHECK(!kf.landmarks[feature].Valid(), "keyframe " << kf_id << " feature " << feature
+                                                         << " already sees landmark "
+                                                         << kf.landmarks[feature]);
   kf.landmarks[feature] = lm_id;
   lm.observations.push_back({kf_id, feature});
   return true;
@@ -196,8 +209,7 @@ std::vector<std::pair<KeyframeId, int>> Map::Covisible(KeyframeId kf_id, int min
   for (const auto& [id, n] : counts) {
     if (n >= min_shared) out.emplace_back(id, n);
   }
-  std::stable_sort(out.begin(), out.end(),
-                   [](const auto& a, const auto& b) { return a.second > b.second; });
+  std::stable_sort(out.begin(), out.end(), [](const auto& a, const auto& b) { return a.second > b.second; });
   return out;
 }
 
@@ -241,7 +253,8 @@ LocalWindow Map::GetLocalWindow(KeyframeId kf_id, int max_keyframes, int min_sha
 
 double Map::BearingSigma(const Keyframe& kf, int feature) const {
   const int octave = std::max(0, kf.keypoints[feature].octave);
-  return options_.keypoint_sigma_px * optim::BearingSigmaRad(kf.camera.height(), octave, options_.orb_scale_factor);
+  return options_.keypoint_sigma_px *
+         optim::BearingSigmaRad(kf.camera.height(), octave, options_.orb_scale_factor);
 }
 
 void Map::UpdateDescriptor(LandmarkId lm_id) {
@@ -326,8 +339,7 @@ std::vector<KeyframeId> Map::CullKeyframes(KeyframeId current, const KeyframeCul
       const LandmarkId id = kf.landmarks[i];
       if (!id.Valid()) continue;
       const Landmark& lm = landmark(id);
-      if (opt.max_range_m > 0 &&
-          (lm.p_in_world - kf.CentreInWorld()).norm() > opt.max_range_m) continue;
+      if (opt.max_range_m > 0 && (lm.p_in_world - kf.CentreInWorld()).norm() > opt.max_range_m) continue;
       ++counted;
       if (lm.NumObservations() <= opt.min_other_observers) continue;
       const int octave = kf.keypoints[i].octave;

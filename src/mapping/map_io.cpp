@@ -68,7 +68,8 @@ Keyframe ReadKeyframe(core::BinaryReader* r) {
 void WriteLandmark(core::BinaryWriter* w, const Landmark& lm) {
   WriteId(w, lm.id);
   w->Matrix(lm.p_in_world);
-  WriteMat(w, lm.descriptor);
+  w->Bool(lm.descriptor.valid);
+  w->Bytes(lm.descriptor.bytes.data(), lm.descriptor.bytes.size());
   w->Size(lm.observations.size());
   for (const Observation& o : lm.observations) {
     WriteId(w, o.keyframe);
@@ -91,7 +92,8 @@ Landmark ReadLandmark(core::BinaryReader* r) {
   Landmark lm;
   lm.id = ReadId<LandmarkId>(r);
   lm.p_in_world = r->Matrix<Eigen::Vector3d>();
-  lm.descriptor = ReadMat(r);
+  lm.descriptor.valid = r->Bool();
+  r->Bytes(lm.descriptor.bytes.data(), lm.descriptor.bytes.size());
   lm.observations.resize(r->Size(sizeof(KeyframeId::value_type) + sizeof(int)));
   for (Observation& o : lm.observations) {
     o.keyframe = ReadId<KeyframeId>(r);

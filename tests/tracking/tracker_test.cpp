@@ -27,12 +27,14 @@ Scene MakeScene(std::mt19937& rng, const geometry::EquirectCamera& cam) {
   for (int i = 0; i < n; ++i) {
     // Points around the camera at 5..30 m, away from the poles.
     const double az = M_PI * u(rng), el = 0.6 * u(rng), r = 17.5 + 12.5 * u(rng);
-    const Eigen::Vector3d p(r * std::cos(el) * std::cos(az), r * std::cos(el) * std::sin(az), r * std::sin(el));
+    const Eigen::Vector3d p(r * std::cos(el) * std::cos(az), r * std::cos(el) * std::sin(az),
+                            r * std::sin(el));
     mapping::Landmark lm;
     lm.p_in_world = p;
-    lm.descriptor = cv::Mat(1, 32, CV_8U);
-    for (int b = 0; b < 32; ++b) lm.descriptor.at<uint8_t>(0, b) = static_cast<uint8_t>(byte(rng));
-    s.descriptors.push_back(lm.descriptor.clone());
+    cv::Mat d(1, 32, CV_8U);
+    for (int b = 0; b < 32; ++b) d.at<uint8_t>(0, b) = static_cast<uint8_t>(byte(rng));
+    lm.descriptor = d;
+    s.descriptors.push_back(d);
     s.ids.push_back(s.map.AddLandmark(lm));
     Eigen::Vector2d uv = Eigen::Vector2d::Zero();
     cam.Project(p, &uv);
@@ -50,8 +52,8 @@ Scene MakeScene(std::mt19937& rng, const geometry::EquirectCamera& cam) {
   return s;
 }
 
-mapping::Keyframe MakeFrame(const Scene& s, const geometry::EquirectCamera& cam, const geometry::Rigid3d& cam_from_world,
-                            double pixel_noise, std::mt19937& rng) {
+mapping::Keyframe MakeFrame(const Scene& s, const geometry::EquirectCamera& cam,
+                            const geometry::Rigid3d& cam_from_world, double pixel_noise, std::mt19937& rng) {
   std::normal_distribution<double> n01(0, 1);
   mapping::Keyframe f;
   f.camera = cam;
@@ -78,11 +80,13 @@ TEST(Tracker, RecoversKnownPoseFromPerturbedGuess) {
   std::mt19937 rng(11);
   const geometry::EquirectCamera cam(1024, 512);
   Scene s = MakeScene(rng, cam);
-  const geometry::Rigid3d truth = geometry::Rigid3d::Exp((Eigen::Matrix<double, 6, 1>() << 0.01, -0.02, 0.05, 0.8, 0.1, 0.02).finished());
+  const geometry::Rigid3d truth =
+      geometry::Rigid3d::Exp((Eigen::Matrix<double, 6, 1>() << 0.01, -0.02, 0.05, 0.8, 0.1, 0.02).finished());
   mapping::Keyframe frame = MakeFrame(s, cam, truth, 0.0, rng);
   // Guess: 15 cm and ~0.6 deg off.
   frame.cam_from_world =
-      geometry::Rigid3d::Exp((Eigen::Matrix<double, 6, 1>() << 0.005, 0.0, -0.008, 0.1, -0.08, 0.05).finished()) *
+      geometry::Rigid3d::Exp(
+          (Eigen::Matrix<double, 6, 1>() << 0.005, 0.0, -0.008, 0.1, -0.08, 0.05).finished()) *
       truth;
   Tracker tracker(TrackerOptions{});
   const TrackResult r = tracker.Track(&s.map, s.reference, 1, &frame);
@@ -95,7 +99,8 @@ TEST(Tracker, RecoversKnownPoseFromPerturbedGuess) {
   for (size_t i = 0; i < frame.landmarks.size(); ++i) {
     if (!frame.landmarks[i].Valid()) continue;
     ++matched;
-    correct += mapping::HammingDistance(s.map.landmark(frame.landmarks[i]).descriptor, frame.descriptors.row(i)) == 0;
+    correct += mapping::HammingDistance(s.map.landmark(frame.landmarks[i]).descriptor,
+                                        frame.descriptors.row(i)) == 0;
   }
   EXPECT_EQ(correct, matched);
 }
@@ -107,7 +112,8 @@ TEST(Tracker, NoisyFeaturesGiveAccuratePose) {
   const geometry::Rigid3d truth(Eigen::Quaterniond(Eigen::AngleAxisd(0.1, Eigen::Vector3d::UnitZ())),
                                 Eigen::Vector3d(-0.7, 0.2, 0.0));
   mapping::Keyframe frame = MakeFrame(s, cam, truth, 0.7, rng);
-  frame.cam_from_world = geometry::Rigid3d(truth.rotation, truth.translation + Eigen::Vector3d(0.2, -0.1, 0.05));
+  frame.cam_from_world =
+      geometry::Rigid3d(truth.rotation, truth.translation + Eigen::Vector3d(0.2, -0.1, 0.05));
   const TrackResult r = Tracker(TrackerOptions{}).Track(&s.map, s.reference, 1, &frame);
   ASSERT_TRUE(r.ok);
   EXPECT_LT(geometry::TranslationDistance(frame.cam_from_world, truth), 0.03);
@@ -165,8 +171,9 @@ TEST(Tracker, YawRecoveryTracksSharpTurn) {
   Scene s = MakeScene(rng, cam);
   const geometry::Rigid3d truth(Eigen::Quaterniond(Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitZ())),
                                 Eigen::Vector3d(0.6, 0.1, 0.0));
-  const geometry::Rigid3d yaw_error(Eigen::Quaterniond(Eigen::AngleAxisd(33.0 * M_PI / 180, Eigen::Vector3d::UnitZ())),
-                                    Eigen::Vector3d::Zero());
+  const geometry::Rigid3d yaw_error(
+      Eigen::Quaterniond(Eigen::AngleAxisd(33.0 * M_PI / 180, Eigen::Vector3d::UnitZ())),
+      Eigen::Vector3d::Zero());
   const geometry::Rigid3d guess = yaw_error * truth;
 
   TrackerOptions off;
@@ -236,7 +243,7 @@ TEST(Tracker, CompetingGuessBeatsAWrongButSuccessfulOwnGuess) {
     ref.uv.push_back(uv);
     ref.bearings.push_back(copy.p_in_world.normalized());
     ref.ranges.push_back(copy.p_in_world.norm());
-    descriptors.push_back(copy.descriptor.clone());
+    descriptors.push_back(copy.descriptor.AsMat());
     ref.landmarks.push_back(s.map.AddLandmark(copy));
   }
   cv::vconcat(descriptors, ref.descriptors);

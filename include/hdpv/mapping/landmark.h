@@ -1,6 +1,8 @@
 #pragma once
 // A map point. Owned by mapping::Map by value; refer to it by LandmarkId.
 #include <Eigen/Core>
+#include <array>
+#include <cstdint>
 #include <opencv2/core.hpp>
 #include <vector>
 
@@ -17,21 +19,35 @@ struct Observation {
   }
 };
 
+// A 256-bit ORB descriptor by value: a cv::Mat per landmark costs about
+// 300 bytes of header and allocations for its 32 bytes of data.
+struct OrbDescriptor {
+  std::array<std::uint8_t, 32> bytes{};
+  bool valid = false;
+
+  OrbDescriptor() = default;
+  // row: 1 x 32 CV_8U (ContractError otherwise).
+  OrbDescriptor& operator=(const cv::Mat& row);
+  bool empty() const { return !valid; }
+  const std::uint8_t* data() const { return bytes.data(); }
+  cv::Mat AsMat() const;  // 1 x 32 CV_8U copy (empty when not valid)
+};
+
 enum class LandmarkOrigin { kDepth, kTriangulation };
 const char* ToString(LandmarkOrigin o);
 
 struct Landmark {
   LandmarkId id;
   Eigen::Vector3d p_in_world = Eigen::Vector3d::Zero();
-  cv::Mat descriptor;  // 1 x 32 CV_8U, the most representative observation's
+  OrbDescriptor descriptor;               // the most representative observation's
   std::vector<Observation> observations;  // kept consistent by Map
 
   // Provenance (the depth-association pass, Algorithm 1, reads and writes these).
   LandmarkOrigin origin = LandmarkOrigin::kDepth;
   KeyframeId created_by;
-  double creation_range_m = 0.0;  // range from created_by at creation (depth or triangulated)
-  bool modified_by_depth = false;  // moved by depth association since creation
-  FrameId last_depth_frame;        // frame whose depth last created/modified it (invalid: none)
+  double creation_range_m = 0.0;    // range from created_by at creation (depth or triangulated)
+  bool modified_by_depth = false;   // moved by depth association since creation
+  FrameId last_depth_frame;         // frame whose depth last created/modified it (invalid: none)
   double last_depth_range_m = 0.0;  // that depth (0: never set by depth)
 
   // Culling counters (ORB-SLAM's): frames in whose view it was predicted, and

@@ -24,9 +24,9 @@
 namespace hdpv::mapping {
 
 struct MapOptions {
-  double orb_scale_factor = 1.2;  // ORB pyramid scale factor (bearing sigma, view distances)
-  int orb_levels = 8;             // ORB pyramid levels
-  double keypoint_sigma_px = 0.5; // keypoint position sigma at octave 0 (px; features.keypoint_sigma_px)
+  double orb_scale_factor = 1.2;   // ORB pyramid scale factor (bearing sigma, view distances)
+  int orb_levels = 8;              // ORB pyramid levels
+  double keypoint_sigma_px = 0.5;  // keypoint position sigma at octave 0 (px; features.keypoint_sigma_px)
 
   template <class V>
   void VisitFields(V& v) {
@@ -55,13 +55,14 @@ struct LandmarkCullingOptions {
 
 struct KeyframeCullingOptions {
   double redundancy_ratio = 0.9;  // cull when this fraction of its landmarks is seen elsewhere
-  int min_other_observers = 3;    // "seen elsewhere": by this many other keyframes at a similar or finer octave
-  double max_range_m = 0.0;       // > 0: count only landmarks closer than this (ORB-SLAM's close points)
+  int min_other_observers = 3;  // "seen elsewhere": by this many other keyframes at a similar or finer octave
+  double max_range_m = 0.0;     // > 0: count only landmarks closer than this (ORB-SLAM's close points)
 
   template <class V>
   void VisitFields(V& v) {
     v.Field("redundancy_ratio", redundancy_ratio, "fraction of redundant landmarks to cull a keyframe");
-    v.Field("min_other_observers", min_other_observers, "other keyframes needed for a landmark to be redundant");
+    v.Field("min_other_observers", min_other_observers,
+            "other keyframes needed for a landmark to be redundant");
     v.Field("max_range_m", max_range_m, "only landmarks closer than this count (0: all)");
   }
   void Check() const;
@@ -167,6 +168,12 @@ inline int HammingDistance(const cv::Mat& a, const cv::Mat& b) {
   HDPV_CHECK(a.cols == 32 && b.cols == 32 && a.type() == CV_8U && b.type() == CV_8U,
              "descriptors must be 1 x 32 CV_8U rows");
   return features::HammingDistance(a.ptr<std::uint8_t>(0), b.ptr<std::uint8_t>(0));
+}
+// A landmark's descriptor against a 1 x 32 descriptor row.
+inline int HammingDistance(const OrbDescriptor& a, const cv::Mat& b) {
+  HDPV_CHECK(a.valid && b.cols == 32 && b.type() == CV_8U,
+             "HammingDistance: descriptor missing or not 1 x 32 CV_8U");
+  return features::HammingDistance(a.data(), b.ptr<std::uint8_t>(0));
 }
 
 }  // namespace hdpv::mapping
