@@ -9,6 +9,24 @@ function(hdpv_add_library layer)
   set_target_properties(hdpv_${layer} PROPERTIES POSITION_INDEPENDENT_CODE ON)
 endfunction()
 
+# Sanitized builds run several times slower: every test's TIMEOUT is multiplied
+# by HDPV_TEST_TIMEOUT_SCALE (4 under HDPV_SANITIZE, 10 under HDPV_TSAN, else 1).
+if(NOT DEFINED HDPV_TEST_TIMEOUT_SCALE)
+  if(HDPV_TSAN)
+    set(HDPV_TEST_TIMEOUT_SCALE 10)
+  elseif(HDPV_SANITIZE)
+    set(HDPV_TEST_TIMEOUT_SCALE 4)
+  else()
+    set(HDPV_TEST_TIMEOUT_SCALE 1)
+  endif()
+endif()
+
+# hdpv_test_timeout(<test> <seconds>): TIMEOUT seconds x HDPV_TEST_TIMEOUT_SCALE.
+function(hdpv_test_timeout test seconds)
+  math(EXPR scaled "${seconds} * ${HDPV_TEST_TIMEOUT_SCALE}")
+  set_tests_properties(${test} PROPERTIES TIMEOUT ${scaled})
+endfunction()
+
 # hdpv_add_test(<name> SOURCES ... DEPS ... [LABELS ...] [TIMEOUT s])
 # One GoogleTest executable registered with ctest as a single test, so ctest
 # output stays readable and start-up cost is paid once per layer.
@@ -25,7 +43,7 @@ function(hdpv_add_test name)
   if(NOT ARG_TIMEOUT)
     set(ARG_TIMEOUT 600)
   endif()
-  set_tests_properties(${name} PROPERTIES TIMEOUT ${ARG_TIMEOUT})
+  hdpv_test_timeout(${name} ${ARG_TIMEOUT})
   if(ARG_LABELS)
     set_tests_properties(${name} PROPERTIES LABELS "${ARG_LABELS}")
   endif()

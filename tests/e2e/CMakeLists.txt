@@ -14,7 +14,8 @@ endif()
 # The installed tree works from any folder (its data found beside the tools).
 if(TARGET hdpv_slam AND TARGET hdpv_sim_app AND TARGET hdpv_depth_app)
   add_test(NAME hdpv_install_test COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/install_test.sh ${CMAKE_BINARY_DIR})
-  set_tests_properties(hdpv_install_test PROPERTIES TIMEOUT 300 LABELS e2e)
+  set_tests_properties(hdpv_install_test PROPERTIES LABELS e2e)
+  hdpv_test_timeout(hdpv_install_test 300)
 endif()
 
 # report.html in headless Chromium: no script error, every plot drawn
@@ -26,10 +27,12 @@ if(TARGET hdpv_slam AND TARGET hdpv_sim_app)
   endif()
   add_test(NAME hdpv_report_browser_test
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/report_browser_test.sh ${HDPV_BROWSER_TEST_ARGS})
-  set_tests_properties(hdpv_report_browser_test PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600 LABELS e2e)
+  set_tests_properties(hdpv_report_browser_test PROPERTIES SKIP_RETURN_CODE 77 LABELS e2e)
+  hdpv_test_timeout(hdpv_report_browser_test 600)
 endif()
 
 # tools/ablation.py's report (Table I grid and plot) from a fabricated sweep.
 add_test(NAME hdpv_ablation_report_test
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/ablation_report_test.sh ${PROJECT_SOURCE_DIR})
-set_tests_properties(hdpv_ablation_report_test PROPERTIES TIMEOUT 300 LABELS e2e)
+set_tests_properties(hdpv_ablation_report_test PROPERTIES LABELS e2e)
+hdpv_test_timeout(hdpv_ablation_report_test 300)
