@@ -7,7 +7,8 @@
 #
 #   scripts/fuzz.sh [SECONDS] [TARGET...]      e.g. scripts/fuzz.sh 300 config cnn
 #
-# HDPV_FUZZ_JOBS=N runs N targets at a time (default 1); HDPV_JOBS: build jobs.
+# HDPV_FUZZ_JOBS=N runs N targets at a time (default 1); HDPV_FUZZ_RUNS=N stops a
+# target after N executions when that comes before SECONDS; HDPV_JOBS: build jobs.
 # New corpus entries go to <build>/fuzz/corpus/<target>/, never into the repo.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -32,14 +33,24 @@ OUT="$BUILD_DIR/fuzz"
 mkdir -p "$OUT/findings" "$OUT/logs"
 
 run_target() {
-  local name=$1 exe="$OUT/${1}_fuzz" dict=() work="$OUT/corpus/$1"
+  local name=$1 exe="$OUT/${1}_fuzz" args=() work="$OUT/corpus/$1"
   [ -x "$exe" ] || { echo "fuzz: $exe not built" >"$OUT/logs/$name.log"; return 1; }
-  [ -f "fuzz/dict/$name.dict" ] && dict=(-dict="fuzz/dict/$name.dict")
+  [ -f "fuzz/dict/$name.dict" ] && args=(-dict="fuzz/dict/$name.dict")
+  [ -n "${HDPV_FUZZ_RUNS:-}" ] && args+=(-runs="$HDPV_FUZZ_RUNS")
   mkdir -p "$work"
   rm -f "$OUT/findings/$name-"*
+  # CPU seconds (user + system) of the fuzzer to <name>.cpu: on a shared machine
+  # wall seconds overstate the work done.
+  local t0 t1
+  t0=$(date +%s.%N)
+  /usr/bin/time -f '%U %S' -o "$OUT/logs/$name.time" \
   "$exe" -max_total_time="$SECONDS_PER_TARGET" -timeout=10 -rss_limit_mb=2048 -print_final_stats=1 \
-    -artifact_prefix="$OUT/findings/$name-" "${dict[@]}" "$work" "fuzz/corpus/$name" \
-    >"$OUT/logs/$name.log" 2>&1
+    -artifact_prefix="$OUT/findings/$name-" "${args[@]}" "$work" "fuzz/corpus/$name" \
+    >"$OUT/logs/$name.log" 2>&1 || true
+  t1=$(date +%s.%N)
+  # (time's first line is "Command exited with non-zero status N" when it failed)
+  tail -n1 "$OUT/logs/$name.time" | awk -v t0="$t0" -v t1="$t1" '{printf "%.0f %.0f\n", $1 + $2, t1 - t0}' \
+    >"$OUT/logs/$name.cpu"
 }
 
 pids=()
@@ -51,11 +62,12 @@ done
 for p in "${pids[@]}"; do wait "$p" || true; done
 
 status=0
-printf '%-14s %12s %8s %7s  %s\n' target executions exec/s corpus result
+printf '%-14s %12s %8s %6s %6s %7s  %s\n' target executions exec/s cpu_s wall_s corpus result
 for name in "${TARGETS[@]}"; do
   log="$OUT/logs/$name.log"
   execs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | tail -1)
   rate=$(sed -n 's/^stat::average_exec_per_sec: *//p' "$log" | tail -1)
+  read -r cpu wall <"$OUT/logs/$name.cpu" 2>/dev/null || cpu='?' wall='?'
   units=$(find "$OUT/corpus/$name" -type f 2>/dev/null | wc -l)
   found=$(find "$OUT/findings" -name "$name-*" -type f 2>/dev/null | sort | tr '\n' ' ')
   result=ok
@@ -63,6 +75,6 @@ for name in "${TARGETS[@]}"; do
     result="FOUND: ${found:-see $log}"
     status=1
   fi
-  printf '%-14s %12s %8s %7s  %s\n' "$name" "${execs:-?}" "${rate:-?}" "$units" "$result"
+  printf '%-14s %12s %8s %6s %6s %7s  %s\n' "$name" "${execs:-?}" "${rate:-?}" "${cpu:-?}" "${wall:-?}" "$units" "$result"
 done
 exit $status

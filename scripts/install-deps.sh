@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Installs the Debian 12 packages hdpv needs. Idempotent: quiet and quick when
 # everything is present. Needs root (or sudo) only when something is missing.
-#   --fuzz: also clang and its runtime (libFuzzer, sanitizers) for scripts/fuzz.sh.
+#   --fuzz: also clang and its runtime (libFuzzer, sanitizers) and time (CPU
+#           seconds per target) for scripts/fuzz.sh.
 set -euo pipefail
 
 PACKAGES=(
@@ -14,7 +15,7 @@ PACKAGES=(
 )
 for arg in "$@"; do
   case "$arg" in
-    --fuzz) PACKAGES+=(clang libclang-rt-14-dev) ;;
+    --fuzz) PACKAGES+=(clang libclang-rt-14-dev time) ;;
     *) echo "install-deps: unknown option $arg" >&2; exit 2 ;;
   esac
 done
