@@ -27,6 +27,16 @@ function(hdpv_test_timeout test seconds)
   set_tests_properties(${test} PROPERTIES TIMEOUT ${scaled})
 endfunction()
 
+# hdpv_tsan_support(<exe>): under HDPV_TSAN, every test and app runs OpenCV's
+# parallel_for_ on instrumented std::threads instead of the system libtbb
+# (tests/tsan/opencv_std_threads.cpp says why).
+function(hdpv_tsan_support exe)
+  if(HDPV_TSAN)
+    target_sources(${exe} PRIVATE ${PROJECT_SOURCE_DIR}/tests/tsan/opencv_std_threads.cpp)
+    target_link_libraries(${exe} PRIVATE opencv_core Threads::Threads)
+  endif()
+endfunction()
+
 # hdpv_add_test(<name> SOURCES ... DEPS ... [LABELS ...] [TIMEOUT s])
 # One GoogleTest executable registered with ctest as a single test, so ctest
 # output stays readable and start-up cost is paid once per layer.
@@ -34,6 +44,7 @@ function(hdpv_add_test name)
   cmake_parse_arguments(ARG "" "TIMEOUT" "SOURCES;DEPS;LABELS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE ${ARG_DEPS} GTest::gtest GTest::gtest_main)
+  hdpv_tsan_support(${name})
   set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
   target_compile_definitions(${name} PRIVATE
     HDPV_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
@@ -54,5 +65,6 @@ function(hdpv_add_app exe)
   cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
   add_executable(${exe} ${ARG_SOURCES})
   target_link_libraries(${exe} PRIVATE ${ARG_DEPS})
+  hdpv_tsan_support(${exe})
   install(TARGETS ${exe} RUNTIME DESTINATION bin)
 endfunction()
