@@ -1,12 +1,12 @@
 #include "artefacts.h"
 
 #include <tbb/blocked_range.h>
-#include <tbb/parallel_for.h>
 
 #include <algorithm>
 #include <cmath>
 #include <vector>
 
+#include "hdpv/core/parallel_for.h"
 #include "hdpv/sim/random.h"
 
 namespace hdpv::sim::detail {
@@ -151,7 +151,7 @@ void ApplySensorResponse(const std::array<float, kSensors>& gains, double vignet
     c.cj = static_cast<float>(std::cos(lon - SideSensorAzimuth(j)));
   }
   const double top_el = kTopSensorElevationDeg * kDeg;
-  tbb::parallel_for(tbb::blocked_range<int>(0, h), [&](const tbb::blocked_range<int>& rows) {
+  core::ParallelFor(tbb::blocked_range<int>(0, h), [&](const tbb::blocked_range<int>& rows) {
     for (int y = rows.begin(); y < rows.end(); ++y) {
       const double el = RowElevation(y, h);
       const float ce = static_cast<float>(std::cos(el)), se = static_cast<float>(std::sin(el));
@@ -199,7 +199,7 @@ void AddGlare(const Eigen::Vector3f& sun, float strength, const cv::Mat& ego, cv
     col_cos[x] = static_cast<float>(std::cos(lon));
     col_sin[x] = static_cast<float>(std::sin(lon));
   }
-  tbb::parallel_for(tbb::blocked_range<int>(0, h), [&](const tbb::blocked_range<int>& rows) {
+  core::ParallelFor(tbb::blocked_range<int>(0, h), [&](const tbb::blocked_range<int>& rows) {
     for (int y = rows.begin(); y < rows.end(); ++y) {
       const double el = RowElevation(y, h);
       const float ce = static_cast<float>(std::cos(el)), se = static_cast<float>(std::sin(el));
@@ -245,7 +245,7 @@ void MotionBlur(const cv::Mat& linear, const cv::Mat& depth, const cv::Mat& ego,
     col_sin[x] = static_cast<float>(std::sin(lon));
   }
   const bool has_ego = !ego.empty();
-  tbb::parallel_for(tbb::blocked_range<int>(0, h), [&](const tbb::blocked_range<int>& rows) {
+  core::ParallelFor(tbb::blocked_range<int>(0, h), [&](const tbb::blocked_range<int>& rows) {
     for (int y = rows.begin(); y < rows.end(); ++y) {
       const double el = RowElevation(y, h);
       const float ce = static_cast<float>(std::cos(el)), se = static_cast<float>(std::sin(el));

@@ -1,11 +1,11 @@
 #include "ego.h"
 
 #include <tbb/blocked_range.h>
-#include <tbb/parallel_for.h>
 
 #include <cmath>
 #include <limits>
 
+#include "hdpv/core/parallel_for.h"
 #include "hdpv/geometry/equirect_camera.h"
 
 namespace hdpv::sim::detail {
@@ -134,7 +134,7 @@ EgoImage RenderEgoImage(const std::vector<EgoShape>& shapes, const geometry::Rig
   const geometry::EquirectCamera cam(w, h);
   const Eigen::Matrix3d r = imu_from_cam.rotation.toRotationMatrix();
   const Eigen::Vector3d o = imu_from_cam.translation;
-  tbb::parallel_for(tbb::blocked_range<int>(0, h), [&](const tbb::blocked_range<int>& rows) {
+  core::ParallelFor(tbb::blocked_range<int>(0, h), [&](const tbb::blocked_range<int>& rows) {
     for (int y = rows.begin(); y < rows.end(); ++y) {
       auto* part = img.part.ptr<std::uint8_t>(y);
       auto* hit = img.hit.ptr<cv::Vec4f>(y);

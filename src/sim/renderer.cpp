@@ -1,7 +1,6 @@
 #include "hdpv/sim/renderer.h"
 
 #include <tbb/blocked_range.h>
-#include <tbb/parallel_for.h>
 
 #include <cmath>
 #include <limits>
@@ -9,6 +8,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "hdpv/core/error.h"
+#include "hdpv/core/parallel_for.h"
 #include "hdpv/geometry/equirect_camera.h"
 #include "hdpv/sim/random.h"
 #include "hdpv/sim/traffic.h"
@@ -218,7 +218,7 @@ struct Renderer::Impl {
     float gain[3];
     for (int ch = 0; ch < 3; ++ch) gain[ch] = static_cast<float>(look.gain * look.channel_gain[ch]);
     const float noise = static_cast<float>(options.camera.noise_sigma);
-    tbb::parallel_for(tbb::blocked_range<int>(0, img.rows), [&](const tbb::blocked_range<int>& rows) {
+    core::ParallelFor(tbb::blocked_range<int>(0, img.rows), [&](const tbb::blocked_range<int>& rows) {
       for (int y = rows.begin(); y < rows.end(); ++y) {
         const cv::Vec3f* in = img.ptr<cv::Vec3f>(y);
         cv::Vec3b* out = bgr->ptr<cv::Vec3b>(y);
@@ -361,7 +361,7 @@ void Renderer::RenderPanorama(const geometry::Rigid3d& world_from_cam, const Fra
   } else {
     ego = cv::Mat::zeros(h, w, CV_8U);
   }
-  tbb::parallel_for(tbb::blocked_range<int>(0, h), [&](const tbb::blocked_range<int>& rows) {
+  core::ParallelFor(tbb::blocked_range<int>(0, h), [&](const tbb::blocked_range<int>& rows) {
     for (int y = rows.begin(); y < rows.end(); ++y) {
       cv::Vec3f* lin = linear.ptr<cv::Vec3f>(y);
       float* dp = dep.ptr<float>(y);
@@ -413,7 +413,7 @@ void Renderer::RenderPinhole(const geometry::Rigid3d& world_from_cam, double fx,
   cv::Mat linear(h, w, CV_32FC3);
   cv::Mat dep(h, w, CV_32F);
   const float pixel_angle = static_cast<float>(1.0 / fx);
-  tbb::parallel_for(tbb::blocked_range<int>(0, h), [&](const tbb::blocked_range<int>& rows) {
+  core::ParallelFor(tbb::blocked_range<int>(0, h), [&](const tbb::blocked_range<int>& rows) {
     for (int y = rows.begin(); y < rows.end(); ++y) {
       cv::Vec3f* lin = linear.ptr<cv::Vec3f>(y);
       float* dp = dep.ptr<float>(y);
@@ -444,7 +444,7 @@ std::vector<LidarPoint> Renderer::ScanWithPoses(const std::vector<geometry::Rigi
   const int beams = static_cast<int>(elev.size());
   std::vector<LidarPoint> all(static_cast<size_t>(n) * beams);
   std::vector<std::uint8_t> valid(all.size(), 0);
-  tbb::parallel_for(tbb::blocked_range<int>(0, n), [&](const tbb::blocked_range<int>& r) {
+  core::ParallelFor(tbb::blocked_range<int>(0, n), [&](const tbb::blocked_range<int>& r) {
     // The agents at each azimuth's own time and place, collected again only
     // when those change (once per range for an instantaneous scan): the
     // result does not depend on how the azimuths are split.
