@@ -87,9 +87,9 @@ void CheckAgainstNumeric(const ceres::CostFunction& cost, Eigen::Quaterniond q,
     Eigen::Vector3d dm = -d;
     manifold.Plus(q.coeffs().data(), d.data(), qp.coeffs().data());
     manifold.Plus(q.coeffs().data(), dm.data(), qm.coeffs().data());
-    const auto num_q = (eval(qp, t, p) - eval(qm, t, p)) / (2 * h);
-    const auto num_t = (eval(q, t + d, p) - eval(q, t - d, p)) / (2 * h);
-    const auto num_p = (eval(q, t, p + d) - eval(q, t, p - d)) / (2 * h);
+    const Eigen::Matrix<double, kRes, 1> num_q = (eval(qp, t, p) - eval(qm, t, p)) / (2 * h);
+    const Eigen::Matrix<double, kRes, 1> num_t = (eval(q, t + d, p) - eval(q, t - d, p)) / (2 * h);
+    const Eigen::Matrix<double, kRes, 1> num_p = (eval(q, t, p + d) - eval(q, t, p - d)) / (2 * h);
     const double scale = 1.0 + r.norm() + jq_tangent.norm();
     EXPECT_NEAR((jq_tangent.col(k) - num_q).norm() / scale, 0.0, 1e-6) << "rotation " << k;
     EXPECT_NEAR((jt.col(k) - num_t).norm() / scale, 0.0, 1e-6) << "translation " << k;
