@@ -565,7 +565,14 @@ TEST(SimArtefacts, GroundTruthAndLidarDoNotDependOnArtefacts) {
 }
 
 // Cost of the per-pixel artefacts on a 1024 x 512 panorama on one core
-// (printed; the bound only catches a gross regression).
+// (printed; the bound only catches a gross regression). A sanitizer build runs
+// this code 5-15 times slower (measured 3.2 s under ASan + UBSan at -O1): the
+// bound grows with it.
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+constexpr double kCostBoundScale = 25;
+#else
+constexpr double kCostBoundScale = 1;
+#endif
 TEST(SimArtefacts, CostPerPanoramaOnOneCore) {
   const int w = 1024, h = 512;
   tbb::global_control one(tbb::global_control::max_allowed_parallelism, 1);
@@ -599,7 +606,7 @@ TEST(SimArtefacts, CostPerPanoramaOnOneCore) {
   const auto t3 = Clock::now();
   std::cout << "artefacts on one core, 1024x512: motion blur " << ms(t0, t1) << " ms, glare " << ms(t1, t2)
             << " ms, seams + vignetting " << ms(t2, t3) << " ms\n";
-  EXPECT_LT(ms(t0, t2), 400.0);
+  EXPECT_LT(ms(t0, t2), 400.0 * kCostBoundScale);
 }
 
 }  // namespace
