@@ -37,6 +37,14 @@ function(hdpv_tsan_support exe)
   endif()
 endfunction()
 
+# The suites CI also runs under ASan + UBSan (label sanitize_ci; `scripts/test.sh
+# --ci`, docs/reliability.md): every GoogleTest suite but the simulator's and
+# the end-to-end one, which take most of the sanitized suite's time.
+set(HDPV_SANITIZE_CI_TESTS
+    hdpv_core_tests hdpv_geometry_tests hdpv_io_tests hdpv_depth_tests hdpv_features_tests
+    hdpv_optim_tests hdpv_mapping_tests hdpv_tracking_tests hdpv_loop_tests hdpv_eval_tests
+    hdpv_pipeline_tests)
+
 # hdpv_add_test(<name> SOURCES ... DEPS ... [LABELS ...] [TIMEOUT s])
 # One GoogleTest executable registered with ctest as a single test, so ctest
 # output stays readable and start-up cost is paid once per layer.
@@ -55,6 +63,9 @@ function(hdpv_add_test name)
     set(ARG_TIMEOUT 600)
   endif()
   hdpv_test_timeout(${name} ${ARG_TIMEOUT})
+  if(name IN_LIST HDPV_SANITIZE_CI_TESTS)
+    list(APPEND ARG_LABELS sanitize_ci)
+  endif()
   if(ARG_LABELS)
     set_tests_properties(${name} PROPERTIES LABELS "${ARG_LABELS}")
   endif()
