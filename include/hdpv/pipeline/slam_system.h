@@ -88,10 +88,8 @@ class SlamSystem {
   };
   PreparedFrame Prepare(io::Frame frame, double load_ms) const;
 
-  // Processes one frame, in sequence order.
+  // Processes one frame (from Prepare), in sequence order.
   void ProcessFrame(PreparedFrame frame);
-  // The same with the features extracted here. load_ms: time spent reading it.
-  void ProcessFrame(const io::Frame& frame, double load_ms) { ProcessFrame(Prepare(frame, load_ms)); }
   // A frame that could not be read: recorded as skipped.
   void SkipFrame(size_t index, double timestamp_s);
 
