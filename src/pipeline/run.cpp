@@ -232,12 +232,13 @@ std::string ResultConfig(SlamOptions o) {
 }
 
 // Before any work: the checkpoint must be of this configuration and recording.
-void CheckResumable(const Checkpoint& c, const SlamOptions& options, const io::YutoDataset& dataset) {
+// `here` is DatasetFingerprint(dataset).
+void CheckResumable(const Checkpoint& c, const SlamOptions& options, const io::YutoDataset& dataset,
+                    const std::string& here) {
   const SlamOptions saved = ParseSlamOptions(c.header.config_yaml, c.file.string(), {});
   if (ResultConfig(saved) != ResultConfig(options))
     throw InputError(c.file.string() +
                      ": written with another configuration (resume takes the checkpoint's own)");
-  const std::string here = DatasetFingerprint(dataset);
   if (c.header.dataset != here)
     throw InputError(c.file.string() + ": written for a recording of " + c.header.dataset + ", " +
                      options.dataset.path + " has " + here);
@@ -621,8 +622,9 @@ RunSummary RunSlam(RunRequest request) {
   cv::setNumThreads(options.threads == 0 ? -1 : options.threads);
   const std::filesystem::path checkpoint_file = CheckpointFile(request.output_dir);
   std::optional<Checkpoint> resume = std::move(request.resume);
+  const std::string fingerprint = DatasetFingerprint(dataset);
   if (resume) {
-    CheckResumable(*resume, options, dataset);
+    CheckResumable(*resume, options, dataset, fingerprint);
   } else if (std::filesystem::exists(checkpoint_file)) {
     if (!request.overwrite)
       throw InputError(checkpoint_file.string() +
@@ -667,7 +669,7 @@ RunSummary RunSlam(RunRequest request) {
   plan.file = checkpoint_file;
   plan.every = request.checkpoint_every > 0 ? request.checkpoint_every : (resume ? resume->header.every : 0);
   plan.config_yaml = resume ? resume->header.config_yaml : core::WriteOptions(Absolute(options));
-  plan.dataset = DatasetFingerprint(dataset);
+  plan.dataset = fingerprint;
   plan.run_log = log.file;
   const size_t start = resume ? resume->header.next_frame : 0;
   if (resume) {
