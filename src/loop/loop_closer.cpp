@@ -507,7 +507,10 @@ LoopResult LoopCloser::Process(mapping::Map* map, KeyframeId kf) {
     const LoopCorrectionStats s = CorrectLoop(map, kf, v, options_);
     result.fused = s.fused;
     result.graph_vertices = s.graph_vertices;
+    result.graph_fixed = s.graph_fixed;
     result.graph_edges = s.graph_edges;
+    result.graph_iterations = s.graph_iterations;
+    result.graph_final_cost = s.graph_final_cost;
     result.graph_usable = s.graph_usable;
     result.correction_m = s.correction_m;
     result.pose_graph_s = s.pose_graph_s;

@@ -1,21 +1,29 @@
 // Loop correction (ORB-SLAM's CorrectLoop + OptimizeEssentialGraph, on our map).
 //
 // Notation: S_k = k_from_world as a similarity. "old" = the poses before the
-// closure; "init" = the pose-graph start: for the query's connected keyframes
-// (itself + covisible) the propagated correction
-//   init_n = (old_n old_q^-1) * (q_from_c * old_c),
-// for every other keyframe old_k. An edge (i, j) measures i_from_j:
+// closure; V = old_q^-1 (q_from_c * old_c) the correction as a change of world
+// frame (S_q V is where the loop puts the query). "init" = the pose-graph start:
+//   init_n = old_n V for the query's connected keyframes (itself + covisible);
+//   init_k = old_k Exp(a_k Log V) for the other keyframes made since the
+//     candidate, a_k the fraction of the path from the candidate to the query
+//     travelled at k (distribute_correction; otherwise old_k);
+//   init_k = old_k for the rest.
+// An edge (i, j) measures i_from_j:
 //   - pairs that were related before the loop (spanning tree, covisibility,
 //     earlier loops) keep their old relative pose old_i old_j^-1, which for two
 //     connected keyframes equals init_i init_j^-1 (same correction on both);
-//   - the new loop connections (a connected keyframe and a keyframe it only
-//     shares landmarks with after fusion) take init_i init_j^-1.
-// The candidate is fixed (gauge). After the solve, a landmark moves with its
-// reference keyframe r: p <- S_r_new^-1 (init_r p), and keyframes get the
-// rigid pose (R, t / s), as ORB-SLAM does.
+//   - the new loop connections (a connected keyframe n and a keyframe m it only
+//     shares landmarks with after fusion) take init_n old_m^-1.
+// The candidate is fixed (gauge); with bound_to_loop only the keyframes since
+// the candidate and the connected ones are free, and older keyframes an edge
+// reaches are fixed. After the solve, a landmark moves with its reference
+// keyframe r: p <- S_r_new^-1 (S_r p), S_r the pose p was last expressed with,
+// and keyframes get the rigid pose (R, t / s), as ORB-SLAM does.
 #include <algorithm>
 #include <chrono>
+#include <cstdint>
 #include <set>
+#include <tuple>
 #include <unordered_map>
 #include <unordered_set>
 
@@ -39,6 +47,46 @@ std::pair<KeyframeId, KeyframeId> Ordered(KeyframeId a, KeyframeId b) {
   return a < b ? std::make_pair(a, b) : std::make_pair(b, a);
 }
 
+// Keyframe pairs (older, newer), at least one of them free, that share at
+// least min_shared landmarks, in id order. One pass over the landmarks: asking
+// Map::Covisible of each free keyframe looked every observation's landmark up
+// again (0.52 s against 0.14 s on a 5000-keyframe ring, docs/loop_closing.md).
+std::vector<std::pair<KeyframeId, KeyframeId>> StrongCovisiblePairs(
+    const mapping::Map& map, const std::unordered_set<KeyframeId>& free_set, int min_shared) {
+  std::uint32_t max_id = 0;
+  for (KeyframeId id : free_set) max_id = std::max(max_id, id.value);
+  std::vector<char> is_free(max_id + 1, 0);
+  for (KeyframeId id : free_set) is_free[id.value] = 1;
+  auto free_kf = [&](KeyframeId k) { return k.value <= max_id && is_free[k.value]; };
+  std::unordered_map<std::uint64_t, int> shared;
+  std::vector<KeyframeId> seen;
+  for (const auto& [lid, lm] : map.landmarks()) {
+    seen.clear();
+    bool any_free = false;
+    for (const mapping::Observation& o : lm.observations) {
+      seen.push_back(o.keyframe);
+      any_free = any_free || free_kf(o.keyframe);
+    }
+    if (!any_free || seen.size() < 2) continue;
+    std::sort(seen.begin(), seen.end());
+    seen.erase(std::unique(seen.begin(), seen.end()), seen.end());
+    for (size_t x = 0; x < seen.size(); ++x) {
+      for (size_t y = x + 1; y < seen.size(); ++y) {
+        if (!free_kf(seen[x]) && !free_kf(seen[y])) continue;
+        ++shared[(std::uint64_t{seen[x].value} << 32) | seen[y].value];
+      }
+    }
+  }
+  std::vector<std::pair<KeyframeId, KeyframeId>> out;
+  for (const auto& [key, n] : shared) {
+    if (n >= min_shared) {
+      out.emplace_back(KeyframeId(static_cast<std::uint32_t>(key >> 32)), KeyframeId(static_cast<std::uint32_t>(key)));
+    }
+  }
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
 }  // namespace
 
 LoopCorrectionStats CorrectLoop(mapping::Map* map, KeyframeId query, const LoopVerification& loop,
@@ -58,9 +106,34 @@ LoopCorrectionStats CorrectLoop(mapping::Map* map, KeyframeId query, const LoopV
   const std::unordered_set<KeyframeId> connected_set(connected.begin(), connected.end());
   const Sim3d q_corrected = loop.candidate_from_query.Inverse() * old_pose.at(cand);
   const Sim3d q_old_inv = old_pose.at(query).Inverse();
+  // S_n -> S_n V moves the query onto q_corrected: V is the correction as a
+  // change of world frame, applied whole to the query's connected keyframes.
+  const Sim3d correction = q_old_inv * q_corrected;
   for (KeyframeId n : connected) {
-    init[n] = (old_pose.at(n) * q_old_inv) * q_corrected;
+    init[n] = old_pose.at(n) * correction;
     for (const auto& [m, w] : map->Covisible(n)) before[n].insert(m);
+  }
+  // The keyframes made since the candidate: the path the drift accumulated on.
+  std::vector<KeyframeId> since;
+  for (auto it = map->keyframes().upper_bound(cand); it != map->keyframes().end(); ++it) {
+    since.push_back(it->first);
+  }
+  if (options.pose_graph.distribute_correction && !since.empty()) {
+    std::vector<double> path(since.size(), 0.0);
+    Eigen::Vector3d prev = map->keyframe(cand).CentreInWorld();
+    for (size_t k = 0; k < since.size(); ++k) {
+      const Eigen::Vector3d c = map->keyframe(since[k]).CentreInWorld();
+      path[k] = (k ? path[k - 1] : 0.0) + (c - prev).norm();
+      prev = c;
+    }
+    const auto query_at = std::find(since.begin(), since.end(), query);
+    const double total = query_at == since.end() ? 0.0 : path[query_at - since.begin()];
+    const Sim3d::Vec7 xi = correction.Log();
+    for (size_t k = 0; k < since.size(); ++k) {
+      if (connected_set.count(since[k])) continue;
+      const double a = total > 0 ? std::min(1.0, path[k] / total) : 1.0;
+      init[since[k]] = old_pose.at(since[k]) * Sim3d::Exp(a * xi);
+    }
   }
   stats.connected = static_cast<int>(connected.size());
   stats.correction_m = (init.at(query).Inverse().translation - old_pose.at(query).Inverse().translation).norm();
@@ -106,24 +179,53 @@ LoopCorrectionStats CorrectLoop(mapping::Map* map, KeyframeId query, const LoopV
   add_loop_edge(query, cand);
   add_loop_edge(cand, query);
 
-  // 5. Essential graph.
+  // 5. Essential graph over the free keyframes; a keyframe outside the free
+  // set joins as a fixed vertex where an edge reaches it.
   const auto tg = std::chrono::steady_clock::now();
+  std::unordered_set<KeyframeId> free_set;
+  if (options.pose_graph.bound_to_loop) {
+    free_set.insert(since.begin(), since.end());
+    free_set.insert(connected.begin(), connected.end());
+  } else {
+    for (const auto& [id, k] : map->keyframes()) free_set.insert(id);
+  }
+  free_set.erase(cand);
   optim::Sim3PoseGraph graph(options.pose_graph.solver);
   std::unordered_map<KeyframeId, int> vertex;
-  std::vector<KeyframeId> ids;
+  std::vector<KeyframeId> free_ids;  // in id order
+  auto vertex_of = [&](KeyframeId id) {
+    auto it = vertex.find(id);
+    if (it != vertex.end()) return it->second;
+    const bool fixed = !free_set.count(id);
+    stats.graph_fixed += fixed ? 1 : 0;
+    return vertex[id] = graph.AddVertex(init.at(id), fixed);
+  };
   for (const auto& [id, k] : map->keyframes()) {
-    vertex[id] = graph.AddVertex(init.at(id), id == cand);
-    ids.push_back(id);
+    if (free_set.count(id)) {
+      vertex_of(id);
+      free_ids.push_back(id);
+    }
   }
+  vertex_of(cand);
   std::set<std::pair<KeyframeId, KeyframeId>> inserted;
-  auto add_edge = [&](KeyframeId i, KeyframeId j, bool from_init) {
-    if (i == j || !vertex.count(i) || !vertex.count(j)) return;
+  auto add_edge = [&](KeyframeId i, KeyframeId j, bool from_init, bool older_first = true) {
+    if (i == j || !map->HasKeyframe(i) || !map->HasKeyframe(j)) return;
+    if (!free_set.count(i) && !free_set.count(j)) return;
     if (!inserted.insert(Ordered(i, j)).second) return;
-    const auto& src = from_init ? init : old_pose;
+    // A Sim(3) edge's residual is not symmetric under swapping its ends (the
+    // translation error is expressed in keyframe i), so the orientation is
+    // fixed: covisibility and loop pairs from the older keyframe, spanning-tree
+    // edges from the child, as the essential graph has always been built.
+    if (!from_init && older_first) std::tie(i, j) = Ordered(i, j);
+    // A new loop connection is measured from the loop's correction alone: the
+    // connected end corrected, the other where it was (not its spread start).
+    auto measured = [&](KeyframeId k) -> const Sim3d& {
+      return from_init && connected_set.count(k) ? init.at(k) : old_pose.at(k);
+    };
     optim::Sim3PoseGraphEdge e;
-    e.i = vertex.at(i);
-    e.j = vertex.at(j);
-    e.i_from_j = src.at(i) * src.at(j).Inverse();
+    e.i = vertex_of(i);
+    e.j = vertex_of(j);
+    e.i_from_j = measured(i) * measured(j).Inverse();
     if (from_init) e.information *= options.pose_graph.new_loop_weight;
     graph.AddEdge(e);
   };
@@ -135,36 +237,47 @@ LoopCorrectionStats CorrectLoop(mapping::Map* map, KeyframeId query, const LoopV
     }
   }
   add_edge(query, cand, true);
-  for (KeyframeId id : ids) {
-    const mapping::Keyframe& k = map->keyframe(id);
-    if (k.parent.Valid()) add_edge(id, k.parent, false);
-    if (options.pose_graph.use_loop_edges) {
-      for (KeyframeId l : k.loop_edges) add_edge(id, l, false);
+  // Loop and covisibility edges are symmetric, so the free keyframes' own
+  // lists find every one that touches them; then the spanning tree of every
+  // keyframe (a parent can be free while its child is not).
+  if (options.pose_graph.use_covisibility) {
+    for (const auto& [a, b] : StrongCovisiblePairs(*map, free_set, options.pose_graph.covisibility_min_weight)) {
+      add_edge(a, b, false);
     }
-    if (options.pose_graph.use_covisibility) {
-      for (const auto& [m, w] : map->Covisible(id, options.pose_graph.covisibility_min_weight)) {
-        if (id < m) add_edge(id, m, false);
-      }
+  }
+  if (options.pose_graph.use_loop_edges) {
+    for (KeyframeId id : free_ids) {
+      for (KeyframeId l : map->keyframe(id).loop_edges) add_edge(id, l, false);
     }
+  }
+  for (const auto& [id, k] : map->keyframes()) {
+    if (k.parent.Valid()) add_edge(id, k.parent, false, false);
   }
   stats.graph_vertices = graph.NumVertices();
   stats.graph_edges = graph.NumEdges();
   const optim::Sim3PoseGraphSummary summary = graph.Solve();
   stats.graph_usable = summary.usable;
+  stats.graph_iterations = summary.iterations;
+  stats.graph_initial_cost = summary.initial_cost;
+  stats.graph_final_cost = summary.final_cost;
 
   if (summary.usable) {
     // 6. Landmarks follow their reference keyframe; keyframes become rigid.
     for (const auto& [lid, lm_const] : map->landmarks()) {
+      // Step 2 moved the connected keyframes' landmarks with their init pose;
+      // every other landmark is still where the old poses put it.
       KeyframeId r;
       auto it = reference.find(lid);
-      if (it != reference.end()) r = it->second;
+      const bool moved = it != reference.end();
+      if (moved) r = it->second;
       else if (!lm_const.observations.empty()) r = lm_const.observations.front().keyframe;
       else if (map->HasKeyframe(lm_const.created_by)) r = lm_const.created_by;
-      if (!r.Valid() || !vertex.count(r)) continue;
+      if (!r.Valid() || !free_set.count(r)) continue;
       const Sim3d updated = graph.Vertex(vertex.at(r));
-      map->MutableLandmark(lid).p_in_world = updated.Inverse() * (init.at(r) * lm_const.p_in_world);
+      const Sim3d& r_from_world = moved ? init.at(r) : old_pose.at(r);
+      map->MutableLandmark(lid).p_in_world = updated.Inverse() * (r_from_world * lm_const.p_in_world);
     }
-    for (KeyframeId id : ids) map->MutableKeyframe(id).cam_from_world = ToRigidPose(graph.Vertex(vertex.at(id)));
+    for (KeyframeId id : free_ids) map->MutableKeyframe(id).cam_from_world = ToRigidPose(graph.Vertex(vertex.at(id)));
   }
   stats.pose_graph_s = Seconds(tg);
   stats.correction_m =

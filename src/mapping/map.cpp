@@ -198,16 +198,24 @@ void Map::FuseLandmarks(LandmarkId keep_id, LandmarkId drop_id) {
 
 std::vector<std::pair<KeyframeId, int>> Map::Covisible(KeyframeId kf_id, int min_shared) const {
   const Keyframe& kf = keyframe(kf_id);
-  std::map<KeyframeId, int> counts;
+  // One entry per shared observation, sorted and counted in runs: a few
+  // thousand entries over a few dozen keyframes, where a std::map of counts
+  // cost a node per keyframe and a tree walk per observation.
+  std::vector<KeyframeId> seen;
+  seen.reserve(kf.landmarks.size() * 4);
   for (LandmarkId id : kf.landmarks) {
     if (!id.Valid()) continue;
     for (const Observation& o : landmark(id).observations) {
-      if (o.keyframe != kf_id) ++counts[o.keyframe];
+      if (o.keyframe != kf_id) seen.push_back(o.keyframe);
     }
   }
+  std::sort(seen.begin(), seen.end());
   std::vector<std::pair<KeyframeId, int>> out;
-  for (const auto& [id, n] : counts) {
-    if (n >= min_shared) out.emplace_back(id, n);
+  for (size_t a = 0; a < seen.size();) {
+    size_t b = a;
+    while (b < seen.size() && seen[b] == seen[a]) ++b;
+    if (static_cast<int>(b - a) >= min_shared) out.emplace_back(seen[a], static_cast<int>(b - a));
+    a = b;
   }
   std::stable_sort(out.begin(), out.end(), [](const auto& a, const auto& b) { return a.second > b.second; });
   return out;

@@ -297,12 +297,14 @@ void WriteTrajectoryFiles(const RunOutput& out, const SlamOptions& options, cons
     core::WriteFileAtomically(out.File("loops.csv"), [&](std::ostream& o) {
       o << "query_frame,candidate_frame,closed,bow_score,inliers_3d,pose_inliers,pose_matches,structure_"
            "inliers,"
-           "scale,correction_m,time_s,reason\n";
+           "scale,correction_m,graph_free,graph_fixed,graph_edges,graph_iterations,pose_graph_s,time_s,reason\n";
       for (const auto& l : slam.loop_records()) {
         o << l.query_frame << "," << l.candidate_frame << "," << (l.result.closed ? 1 : 0) << ","
           << Num(l.result.bow_score) << "," << l.result.inliers << "," << l.result.pose_inliers << ","
           << l.result.pose_matches << "," << l.result.structure_inliers << "," << Num(l.result.scale) << ","
-          << Num(l.result.correction_m) << "," << Num(l.result.time_s) << ",\"" << l.result.reason << "\"\n";
+          << Num(l.result.correction_m) << "," << (l.result.graph_vertices - l.result.graph_fixed) << ","
+          << l.result.graph_fixed << "," << l.result.graph_edges << "," << l.result.graph_iterations << ","
+          << Num(l.result.pose_graph_s) << "," << Num(l.result.time_s) << ",\"" << l.result.reason << "\"\n";
       }
     });
   }

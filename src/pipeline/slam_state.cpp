@@ -89,9 +89,12 @@ void WriteLoopResult(BinaryWriter* w, const loop::LoopResult& l) {
   w->Pod(l.rms_m);
   w->Pod(l.fused);
   w->Pod(l.graph_vertices);
+  w->Pod(l.graph_fixed);
   w->Pod(l.graph_edges);
+  w->Pod(l.graph_iterations);
   w->Bool(l.graph_usable);
-  for (const double v : {l.correction_m, l.correction_deg, l.time_s, l.pose_graph_s, l.ba_s}) w->Pod(v);
+  for (const double v : {l.graph_final_cost, l.correction_m, l.correction_deg, l.time_s, l.pose_graph_s, l.ba_s})
+    w->Pod(v);
   w->String(l.reason);
 }
 loop::LoopResult ReadLoopResult(BinaryReader* r) {
@@ -109,9 +112,11 @@ loop::LoopResult ReadLoopResult(BinaryReader* r) {
   l.rms_m = r->Pod<double>();
   l.fused = r->Pod<int>();
   l.graph_vertices = r->Pod<int>();
+  l.graph_fixed = r->Pod<int>();
   l.graph_edges = r->Pod<int>();
+  l.graph_iterations = r->Pod<int>();
   l.graph_usable = r->Bool();
-  for (double* v : {&l.correction_m, &l.correction_deg, &l.time_s, &l.pose_graph_s, &l.ba_s})
+  for (double* v : {&l.graph_final_cost, &l.correction_m, &l.correction_deg, &l.time_s, &l.pose_graph_s, &l.ba_s})
     *v = r->Pod<double>();
   l.reason = r->String();
   return l;

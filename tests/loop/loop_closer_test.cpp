@@ -8,6 +8,7 @@
 #include <cstdlib>
 #include <numeric>
 #include <random>
+#include <unordered_set>
 
 #include "hdpv/core/error.h"
 #include "hdpv/loop/loop_closer.h"
@@ -357,7 +358,9 @@ TEST(LoopCloser, VerifiesFromThePoseEstimate) {
   EXPECT_GT((prior.Inverse() * truth).translation.norm(), 0.3);
 }
 
-// Timing on a large ring: HDPV_LOOP_RING_KEYFRAMES=1000 (skipped otherwise).
+// Timing on a large ring: HDPV_LOOP_RING_KEYFRAMES=1000 (skipped otherwise);
+// HDPV_LOOP_RING_PLAIN=1 turns off the bound and the spread start (ORB-SLAM's
+// essential graph over every keyframe, from the propagated correction).
 TEST(LoopCloser, LargeRingTiming) {
   const char* env = std::getenv("HDPV_LOOP_RING_KEYFRAMES");
   if (env == nullptr) GTEST_SKIP() << "set HDPV_LOOP_RING_KEYFRAMES";
@@ -365,7 +368,12 @@ TEST(LoopCloser, LargeRingTiming) {
   const Ring ring = MakeRing(std::atoi(env), rng);
   const std::vector<int> identity = Identity(ring);
   RingMapper mapper(ring, identity, &rng);
-  LoopCloser closer(TestOptions(), 7, TrainOn(ring));
+  LoopClosingOptions o = TestOptions();
+  if (std::getenv("HDPV_LOOP_RING_PLAIN") != nullptr) {
+    o.pose_graph.bound_to_loop = false;
+    o.pose_graph.distribute_correction = false;
+  }
+  LoopCloser closer(o, 7, TrainOn(ring));
   mapping::Map map;
   std::vector<KeyframeId> ids;
   double max_other = 0;
@@ -374,15 +382,153 @@ TEST(LoopCloser, LargeRingTiming) {
     const LoopResult r = closer.Process(&map, ids.back());
     if (r.closed) {
       std::printf("ring %d keyframes: closed at %d with %u, %d inliers, scale %.4f, total %.3f s, pose graph %.3f s "
-                  "(%d vertices, %d edges), BA %.3f s; max error %.3f m; other keyframes <= %.4f s\n",
+                  "(%d vertices, %d fixed, %d edges, %d iterations, final cost %.3g), BA %.3f s; max error %.3f m; "
+                  "other keyframes <= %.4f s\n",
                   ring.num_keyframes, k, closed_candidate(r), r.inliers, r.scale, r.time_s, r.pose_graph_s,
-                  r.graph_vertices, r.graph_edges, r.ba_s, MaxCentreError(map, ring, ids), max_other);
+                  r.graph_vertices, r.graph_fixed, r.graph_edges, r.graph_iterations, r.graph_final_cost, r.ba_s,
+                  MaxCentreError(map, ring, ids), max_other);
       EXPECT_TRUE(r.graph_usable);
       return;
     }
     max_other = std::max(max_other, r.time_s);
   }
   ADD_FAILURE() << "no loop closed";
+}
+
+// A hand-made loop from the ring's last keyframe to a candidate part-way
+// round (the true relative pose), applied by CorrectLoop without the loop BA.
+struct BoundedCase {
+  mapping::Map before, after;
+  std::vector<KeyframeId> ids;
+  LoopVerification loop;
+  LoopCorrectionStats stats;
+};
+BoundedCase CorrectPartOfRing(const Ring& ring, RingMapper* mapper, int candidate_index, bool bounded,
+                              bool distribute) {
+  BoundedCase c;
+  for (int k = 0; k < ring.num_keyframes; ++k) c.ids.push_back(mapper->Add(&c.before, k));
+  c.loop.accepted = true;
+  c.loop.candidate = c.ids[candidate_index];
+  const Rigid3d truth_c_from_q = ring.truth[candidate_index] * ring.truth.back().Inverse();
+  c.loop.candidate_from_query = geometry::Sim3d(truth_c_from_q);
+  LoopClosingOptions o = TestOptions();
+  o.loop_ba = false;
+  o.pose_graph.bound_to_loop = bounded;
+  o.pose_graph.distribute_correction = distribute;
+  c.after = c.before;
+  c.stats = CorrectLoop(&c.after, c.ids.back(), c.loop, o);
+  return c;
+}
+
+// The bound: keyframes older than the candidate keep their poses to the bit,
+// those an edge reaches are fixed vertices, and the loop's own keyframes end
+// up where the unbounded solve puts them. (One loop edge and no fusion: the
+// correction itself is ClosesDriftedRingAndFusesLandmarks' subject.)
+TEST(LoopCloser, BoundedCorrectionLeavesOlderKeyframesAlone) {
+  const int cand = 30;
+  std::mt19937 rng_a(5), rng_b(5);
+  const Ring ring = MakeRing(60, rng_a);
+  std::mt19937 map_rng_a(9), map_rng_b(9);
+  RingMapper mapper_a(ring, Identity(ring), &map_rng_a), mapper_b(ring, Identity(ring), &map_rng_b);
+  const BoundedCase bounded = CorrectPartOfRing(ring, &mapper_a, cand, true, true);
+  const BoundedCase full = CorrectPartOfRing(ring, &mapper_b, cand, false, true);
+  ASSERT_TRUE(bounded.stats.graph_usable);
+  ASSERT_TRUE(full.stats.graph_usable);
+  const int since = ring.num_keyframes - 1 - cand;
+  EXPECT_EQ(full.stats.graph_vertices, ring.num_keyframes);
+  EXPECT_EQ(full.stats.graph_fixed, 1);
+  EXPECT_GT(bounded.stats.graph_fixed, 1);  // the candidate and its older neighbours
+  EXPECT_EQ(bounded.stats.graph_vertices - bounded.stats.graph_fixed, since);
+  EXPECT_LT(bounded.stats.graph_vertices, ring.num_keyframes - 10);
+  double older_moved_full = 0, loop_disagreement = 0;
+  for (int k = 0; k < ring.num_keyframes; ++k) {
+    const Rigid3d& b = bounded.after.keyframe(bounded.ids[k]).cam_from_world;
+    const Rigid3d& f = full.after.keyframe(full.ids[k]).cam_from_world;
+    const Rigid3d& old = bounded.before.keyframe(bounded.ids[k]).cam_from_world;
+    if (k <= cand) {
+      EXPECT_EQ(b.translation, old.translation) << k;
+      EXPECT_EQ(b.rotation.coeffs(), old.rotation.coeffs()) << k;
+      older_moved_full = std::max(older_moved_full, (f.Inverse().translation - old.Inverse().translation).norm());
+    } else {
+      loop_disagreement = std::max(loop_disagreement, (b.Inverse().translation - f.Inverse().translation).norm());
+    }
+  }
+  EXPECT_GT(older_moved_full, 1e-4) << "the unbounded solve must move older keyframes, else the test proves nothing";
+  EXPECT_LT(loop_disagreement, 0.1);
+}
+
+// Every landmark moves with its reference keyframe: seen from it, its
+// bearing is unchanged (the pose graph's scale only changes its range).
+TEST(LoopCloser, CorrectedLandmarksKeepTheirBearingInTheirKeyframe) {
+  for (const bool distribute : {true, false}) {
+    std::mt19937 rng(5), map_rng(9);
+    const Ring ring = MakeRing(60, rng);
+    RingMapper mapper(ring, Identity(ring), &map_rng);
+    const BoundedCase c = CorrectPartOfRing(ring, &mapper, 30, true, distribute);
+    ASSERT_TRUE(c.stats.graph_usable);
+    std::unordered_set<KeyframeId> connected{c.ids.back()};
+    for (const auto& [n, w] : c.before.Covisible(c.ids.back())) connected.insert(n);
+    int checked = 0;
+    double worst = 0;
+    for (const auto& [lid, lm] : c.before.landmarks()) {
+      if (lm.observations.empty()) continue;
+      bool seen_by_connected = false;
+      for (const auto& o : lm.observations) seen_by_connected = seen_by_connected || connected.count(o.keyframe);
+      if (seen_by_connected) continue;  // its reference is the first connected keyframe instead
+      const KeyframeId r = lm.observations.front().keyframe;
+      const Eigen::Vector3d old_dir = (c.before.keyframe(r).cam_from_world * lm.p_in_world).normalized();
+      const Eigen::Vector3d new_dir =
+          (c.after.keyframe(r).cam_from_world * c.after.landmark(lid).p_in_world).normalized();
+      worst = std::max(worst, (new_dir - old_dir).norm());
+      ++checked;
+    }
+    EXPECT_GT(checked, 100);
+    EXPECT_LT(worst, 1e-9) << (distribute ? "distributed" : "plain") << " start";
+  }
+}
+
+// The spread start: the solve begins far closer to the minimum than from the
+// propagated correction alone, and reaches the same one. (The ring's drift
+// grows as one rigid motion, the spread's own model, so how much closer is
+// the best case; the same minimum is the point.)
+TEST(LoopCloser, DistributedStartBeginsCloserToTheMinimum) {
+  std::mt19937 rng_a(5), rng_b(5), map_rng_a(9), map_rng_b(9);
+  const Ring ring = MakeRing(60, rng_a);
+  RingMapper mapper_a(ring, Identity(ring), &map_rng_a), mapper_b(ring, Identity(ring), &map_rng_b);
+  const BoundedCase spread = CorrectPartOfRing(ring, &mapper_a, 10, true, true);
+  const BoundedCase plain = CorrectPartOfRing(ring, &mapper_b, 10, true, false);
+  ASSERT_TRUE(spread.stats.graph_usable);
+  ASSERT_TRUE(plain.stats.graph_usable);
+  std::printf("initial cost %.4g (spread) vs %.4g (plain); final %.4g vs %.4g; %d vs %d iterations\n",
+              spread.stats.graph_initial_cost, plain.stats.graph_initial_cost, spread.stats.graph_final_cost,
+              plain.stats.graph_final_cost, spread.stats.graph_iterations, plain.stats.graph_iterations);
+  EXPECT_LT(spread.stats.graph_initial_cost, 0.2 * plain.stats.graph_initial_cost);
+  EXPECT_NEAR(spread.stats.graph_final_cost, plain.stats.graph_final_cost, 0.05 * plain.stats.graph_final_cost + 1e-9);
+  double worst = 0;
+  for (size_t k = 0; k < spread.ids.size(); ++k) {
+    worst = std::max(worst, (spread.after.keyframe(spread.ids[k]).CentreInWorld() -
+                             plain.after.keyframe(plain.ids[k]).CentreInWorld()).norm());
+  }
+  EXPECT_LT(worst, 0.05);
+}
+
+// Timing of a bounded correction: a loop over the last HDPV_LOOP_RING_SPAN
+// keyframes of a HDPV_LOOP_RING_KEYFRAMES ring (skipped unless both are set).
+TEST(LoopCloser, LargeRingBoundedCorrectionTiming) {
+  const char* n_env = std::getenv("HDPV_LOOP_RING_KEYFRAMES");
+  const char* span_env = std::getenv("HDPV_LOOP_RING_SPAN");
+  if (n_env == nullptr || span_env == nullptr) GTEST_SKIP() << "set HDPV_LOOP_RING_KEYFRAMES and HDPV_LOOP_RING_SPAN";
+  std::mt19937 rng(5), map_rng(9);
+  const Ring ring = MakeRing(std::atoi(n_env), rng);
+  RingMapper mapper(ring, Identity(ring), &map_rng);
+  const int cand = ring.num_keyframes - 1 - std::atoi(span_env);
+  ASSERT_GE(cand, 0);
+  const BoundedCase c = CorrectPartOfRing(ring, &mapper, cand, true, true);
+  std::printf("ring %d keyframes, loop over the last %d: pose graph %.3f s (%d vertices, %d fixed, %d edges, %d "
+              "iterations)\n",
+              ring.num_keyframes, ring.num_keyframes - 1 - cand, c.stats.pose_graph_s, c.stats.graph_vertices,
+              c.stats.graph_fixed, c.stats.graph_edges, c.stats.graph_iterations);
+  EXPECT_TRUE(c.stats.graph_usable);
 }
 
 TEST(LoopCloser, DisabledAndEmptyDatabase) {

@@ -40,6 +40,20 @@ struct LoopEssentialGraphOptions {
   bool use_loop_edges = true;         // previous loops' edges (the new loop's always join)
   double new_loop_weight =
       10;  // information of the new loop connections (others: identity); verified by RANSAC
+  // Start the solve with the loop's correction spread over the keyframes made
+  // since the candidate, in proportion to the path travelled (screw
+  // interpolation: Exp(a Log V), the same in any frame), instead of only on
+  // the query's covisible keyframes. On a 5000-keyframe ring the plain start
+  // left LM far from the minimum after 20 iterations (docs/loop_closing.md).
+  bool distribute_correction = true;
+  // Optimise only the keyframes made since the candidate (and the query's
+  // covisible ones); keyframes they share an edge with are fixed vertices and
+  // everything older is left out: the drift being corrected accumulated on
+  // that path, and the cost follows the loop, not the map (0.43 s for a
+  // 1000-keyframe loop in a 5000-keyframe map). Off by default: on yuto21 it
+  // cost accuracy (ATE 1.016 -> 1.149 m, RTE 0.419 -> 0.480 %,
+  // docs/loop_closing.md "Cost"); ORB-SLAM solves over every keyframe.
+  bool bound_to_loop = false;
   optim::Sim3PoseGraphOptions solver;
 
   template <class V>
@@ -48,6 +62,10 @@ struct LoopEssentialGraphOptions {
     v.Field("use_covisibility", use_covisibility, "add strong covisibility edges to the spanning tree");
     v.Field("use_loop_edges", use_loop_edges, "add edges of earlier loop closures");
     v.Field("new_loop_weight", new_loop_weight, "information weight of the new loop's connections");
+    v.Field("distribute_correction", distribute_correction,
+            "start from the correction spread along the path since the candidate");
+    v.Field("bound_to_loop", bound_to_loop,
+            "optimise only keyframes made since the candidate (neighbours fixed)");
     v.Section("solver", solver);
   }
   void Check() const;
@@ -216,8 +234,11 @@ struct LoopResult {
   double scale = 1;                      // estimated Sim(3) scale (metric depth: ~1)
   double rms_m = 0;                      // RANSAC inlier rms
   int fused = 0;                         // landmarks fused or linked
-  int graph_vertices = 0;
+  int graph_vertices = 0;  // see LoopCorrectionStats
+  int graph_fixed = 0;
   int graph_edges = 0;
+  int graph_iterations = 0;
+  double graph_final_cost = 0;
   bool graph_usable = false;
   double correction_m = 0;    // how far the query keyframe moved
   double correction_deg = 0;  // how far the projection check turned the query (deg)
@@ -259,8 +280,12 @@ LoopVerification VerifyLoopCandidate(const mapping::Map& map, const Vocabulary& 
 struct LoopCorrectionStats {
   int connected = 0;  // query + covisible keyframes moved by the propagated correction
   int fused = 0;      // landmarks fused or linked to the query
-  int graph_vertices = 0;
+  int graph_vertices = 0;  // free and fixed
+  int graph_fixed = 0;     // the candidate and, when bounded, the boundary
   int graph_edges = 0;
+  int graph_iterations = 0;
+  double graph_initial_cost = 0;
+  double graph_final_cost = 0;
   bool graph_usable = false;
   double correction_m = 0;
   double pose_graph_s = 0;
