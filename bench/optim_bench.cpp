@@ -73,7 +73,7 @@ hdpv::mapping::Map MakeStreetMap(int num_keyframes, int num_points, std::mt19937
     for (int j = 0; j < num_points; ++j) {
       const Eigen::Vector3d p_in_cam = kf.cam_from_world * points[j];
       if (p_in_cam.norm() > 20) continue;
-      kf.keypoints.emplace_back(0.f, 0.f, 31.f);
+      kf.octaves.push_back(0);
       kf.uv.emplace_back(0, 0);
       kf.bearings.push_back(Perturb(p_in_cam.normalized(), sigma * 0.7, rng));
       if (u(rng) < 0.05) kf.bearings.back() = Perturb(kf.bearings.back(), 0.1, rng);

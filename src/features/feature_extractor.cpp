@@ -490,4 +490,14 @@ FrameFeatures FeatureExtractor::Extract(const cv::Mat& image) const {
   return out;
 }
 
+std::vector<std::int8_t> Octaves(const std::vector<cv::KeyPoint>& keypoints) {
+  std::vector<std::int8_t> out;
+  out.reserve(keypoints.size());
+  for (const cv::KeyPoint& k : keypoints) {
+    HDPV_CHECK(k.octave >= 0 && k.octave <= 127, "keypoint octave " << k.octave << " outside [0, 127]");
+    out.push_back(static_cast<std::int8_t>(k.octave));
+  }
+  return out;
+}
+
 }  // namespace hdpv::features

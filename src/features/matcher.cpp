@@ -26,13 +26,13 @@ void MatchOptions::Check() const {
 }
 
 FeatureGrid::FeatureGrid(const FrameFeatures& frame, int cell_px)
-    : FeatureGrid(frame.camera, frame.uv, frame.keypoints, cell_px) {}
+    : FeatureGrid(frame.camera, frame.uv, Octaves(frame.keypoints), cell_px) {}
 
 FeatureGrid::FeatureGrid(const geometry::EquirectCamera& camera, const std::vector<Eigen::Vector2d>& uv,
-                         const std::vector<cv::KeyPoint>& keypoints, int cell_px)
-    : camera_(&camera), uv_(&uv), keypoints_(&keypoints), cell_px_(cell_px) {
+                         std::vector<std::int8_t> octaves, int cell_px)
+    : camera_(&camera), uv_(&uv), octaves_(std::move(octaves)), cell_px_(cell_px) {
   HDPV_CHECK(cell_px > 0, "cell_px must be > 0");
-  HDPV_CHECK(uv.size() == keypoints.size(), "uv and keypoints differ in size");
+  HDPV_CHECK(uv.size() == octaves_.size(), "uv and octaves differ in size");
   cols_ = std::max(1, (camera.width() + cell_px - 1) / cell_px);
   rows_ = std::max(1, (camera.height() + cell_px - 1) / cell_px);
   cells_.assign(static_cast<size_t>(cols_) * rows_, {});
@@ -60,7 +60,7 @@ std::vector<int> FeatureGrid::InRadius(const Eigen::Vector2d& uv, double radius,
     for (int k = 0; k < ncols; ++k) {
       const int cx = ((cx_start + k) % cols_ + cols_) % cols_;
       for (int i : cells_[static_cast<size_t>(cy) * cols_ + cx]) {
-        const int level = (*keypoints_)[static_cast<size_t>(i)].octave;
+        const int level = octaves_[static_cast<size_t>(i)];
         if (min_level >= 0 && level < min_level) continue;
         if (max_level >= 0 && level > max_level) continue;
         const double du = cam.WrapDeltaU((*uv_)[static_cast<size_t>(i)].x() - uv.x());

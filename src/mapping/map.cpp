@@ -41,10 +41,10 @@ int Keyframe::NumLandmarks() const {
 
 void Keyframe::CheckSizes() const {
   const size_t n = bearings.size();
-  HDPV_CHECK(keypoints.size() == n && uv.size() == n && ranges.size() == n && landmarks.size() == n &&
+  HDPV_CHECK(octaves.size() == n && uv.size() == n && ranges.size() == n && landmarks.size() == n &&
                  static_cast<size_t>(descriptors.rows) == n,
-             "keyframe " << id << ": per-feature arrays differ in length (bearings " << n << ", keypoints "
-                         << keypoints.size() << ", uv " << uv.size() << ", ranges " << ranges.size()
+             "keyframe " << id << ": per-feature arrays differ in length (bearings " << n << ", octaves "
+                         << octaves.size() << ", uv " << uv.size() << ", ranges " << ranges.size()
                          << ", landmarks " << landmarks.size() << ", descriptors " << descriptors.rows
                          << ")");
 }
@@ -260,7 +260,7 @@ LocalWindow Map::GetLocalWindow(KeyframeId kf_id, int max_keyframes, int min_sha
 }
 
 double Map::BearingSigma(const Keyframe& kf, int feature) const {
-  const int octave = std::max(0, kf.keypoints[feature].octave);
+  const int octave = std::max(0, static_cast<int>(kf.octaves[feature]));
   return options_.keypoint_sigma_px *
          optim::BearingSigmaRad(kf.camera.height(), octave, options_.orb_scale_factor);
 }
@@ -305,7 +305,7 @@ void Map::UpdateNormalAndDistance(LandmarkId lm_id) {
   if (normal.norm() > 0) lm.normal = normal.normalized();
   const Keyframe& kf = keyframe(ref->keyframe);
   const double dist = (lm.p_in_world - kf.CentreInWorld()).norm();
-  const int octave = std::max(0, kf.keypoints[ref->feature].octave);
+  const int octave = std::max(0, static_cast<int>(kf.octaves[ref->feature]));
   lm.max_distance_m = dist * std::pow(options_.orb_scale_factor, octave);
   lm.min_distance_m = lm.max_distance_m / std::pow(options_.orb_scale_factor, options_.orb_levels - 1);
 }
@@ -350,11 +350,11 @@ std::vector<KeyframeId> Map::CullKeyframes(KeyframeId current, const KeyframeCul
       if (opt.max_range_m > 0 && (lm.p_in_world - kf.CentreInWorld()).norm() > opt.max_range_m) continue;
       ++counted;
       if (lm.NumObservations() <= opt.min_other_observers) continue;
-      const int octave = kf.keypoints[i].octave;
+      const int octave = kf.octaves[i];
       int others = 0;
       for (const Observation& o : lm.observations) {
         if (o.keyframe == kf_id) continue;
-        if (keyframe(o.keyframe).keypoints[o.feature].octave <= octave + 1) ++others;
+        if (keyframe(o.keyframe).octaves[o.feature] <= octave + 1) ++others;
         if (others >= opt.min_other_observers) break;
       }
       if (others >= opt.min_other_observers) ++redundant;

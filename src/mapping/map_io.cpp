@@ -24,7 +24,7 @@ void WriteKeyframe(core::BinaryWriter* w, const Keyframe& kf) {
   WriteRigid(w, kf.cam_from_world);
   w->Pod(kf.camera.width());
   w->Pod(kf.camera.height());
-  w->PodVector(kf.keypoints);
+  w->PodVector(kf.octaves);
   WriteMat(w, kf.descriptors);
   w->Size(kf.uv.size());
   for (const Eigen::Vector2d& x : kf.uv) w->Matrix(x);
@@ -47,7 +47,7 @@ Keyframe ReadKeyframe(core::BinaryReader* r) {
   if (width <= 0 || height <= 0 || width > (1 << 16) || height > (1 << 16))
     r->Fail("corrupt keyframe: camera " + std::to_string(width) + "x" + std::to_string(height));
   kf.camera = geometry::EquirectCamera(width, height);
-  kf.keypoints = r->PodVector<cv::KeyPoint>();
+  kf.octaves = r->PodVector<std::int8_t>();
   kf.descriptors = ReadMat(r);
   kf.uv.resize(r->Size(2 * sizeof(double)));
   for (Eigen::Vector2d& x : kf.uv) x = r->Matrix<Eigen::Vector2d>();
@@ -59,7 +59,7 @@ Keyframe ReadKeyframe(core::BinaryReader* r) {
   kf.parent = ReadId<KeyframeId>(r);
   kf.loop_edges = ReadIds<KeyframeId>(r);
   const size_t n = kf.bearings.size();
-  if (kf.keypoints.size() != n || kf.uv.size() != n || kf.ranges.size() != n || kf.landmarks.size() != n ||
+  if (kf.octaves.size() != n || kf.uv.size() != n || kf.ranges.size() != n || kf.landmarks.size() != n ||
       static_cast<size_t>(kf.descriptors.rows) != n)
     r->Fail("corrupt keyframe " + std::to_string(kf.id.value) + ": per-feature arrays differ in length");
   return kf;

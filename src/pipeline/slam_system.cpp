@@ -104,7 +104,7 @@ mapping::Keyframe SlamSystem::MakeFrame(const io::Frame& frame, features::FrameF
   kf.frame = FrameId(static_cast<FrameId::value_type>(frame.index));
   kf.timestamp_s = frame.timestamp_s;
   kf.camera = camera;
-  kf.keypoints = std::move(f.keypoints);
+  kf.octaves = features::Octaves(f.keypoints);
   kf.descriptors = f.descriptors;
   kf.uv = std::move(f.uv);
   kf.bearings = std::move(f.bearings);

@@ -7,7 +7,7 @@
 namespace hdpv::tracking {
 
 features::FeatureGrid MakeFeatureGrid(const mapping::Keyframe& frame) {
-  return features::FeatureGrid(frame.camera, frame.uv, frame.keypoints);
+  return features::FeatureGrid(frame.camera, frame.uv, frame.octaves);
 }
 
 ProjectionMatchStats MatchByProjection(const mapping::Map& map, const std::vector<LandmarkId>& landmarks,
@@ -47,7 +47,7 @@ ProjectionMatchStats MatchByProjection(const mapping::Map& map, const std::vecto
     int best = std::numeric_limits<int>::max(), second = std::numeric_limits<int>::max(), best_i = -1;
     int best_oct = -1, second_oct = -1;
     for (int i : candidates) {
-      const int o = frame->keypoints[i].octave;
+      const int o = frame->octaves[i];
       const int d = mapping::HammingDistance(lm->descriptor, frame->descriptors.row(i));
       if (d < best) {
         second = best;

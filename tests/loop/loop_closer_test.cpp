@@ -81,8 +81,7 @@ class RingMapper {
       Eigen::Vector2d uv;
       kf.camera.Project<double>(p, &uv);
       kf.uv.push_back(uv);
-      const Eigen::Vector2d img = geometry::EquirectCamera::ToImage(uv);
-      kf.keypoints.emplace_back(static_cast<float>(img.x()), static_cast<float>(img.y()), 31.f, -1.f, 0.f, 0);
+      kf.octaves.push_back(0);
       kf.bearings.push_back(p.normalized());
       kf.ranges.push_back(p.norm());
       cv::Mat row = kf.descriptors.row(static_cast<int>(f));

@@ -120,7 +120,7 @@ TEST(Map, DescriptorIsTheMostRepresentative) {
   const LandmarkId lm = map.AddLandmark(Landmark());
   for (const cv::Mat& d : ds) {
     Keyframe kf = proto;
-    kf.keypoints = {cv::KeyPoint(1, 1, 31)};
+    kf.octaves = {0};
     kf.descriptors = d.clone();
     kf.uv = {Eigen::Vector2d(1, 1)};
     kf.bearings = {Eigen::Vector3d::UnitX()};

@@ -60,8 +60,7 @@ inline Keyframe MakeKeyframe(Street& s, int i, double max_view_m, double depth_r
     Eigen::Vector2d uv;
     kf.camera.Project<double>(p_in_cam, &uv);
     kf.uv.push_back(uv);
-    const Eigen::Vector2d img = geometry::EquirectCamera::ToImage(uv);
-    kf.keypoints.emplace_back(static_cast<float>(img.x()), static_cast<float>(img.y()), 31.f, -1.f, 0.f, 0);
+    kf.octaves.push_back(0);
     kf.bearings.push_back(b);
     kf.ranges.push_back(p_in_cam.norm() < depth_range_m ? p_in_cam.norm() : 0.0);
     kf.landmarks.push_back(LandmarkId());

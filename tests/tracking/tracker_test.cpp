@@ -38,10 +38,7 @@ Scene MakeScene(std::mt19937& rng, const geometry::EquirectCamera& cam) {
     s.ids.push_back(s.map.AddLandmark(lm));
     Eigen::Vector2d uv = Eigen::Vector2d::Zero();
     cam.Project(p, &uv);
-    cv::KeyPoint k;
-    k.pt = cv::Point2f(uv.x() - 0.5f, uv.y() - 0.5f);
-    k.octave = 0;
-    kf.keypoints.push_back(k);
+    kf.octaves.push_back(0);
     kf.uv.push_back(uv);
     kf.bearings.push_back(p.normalized());
     kf.ranges.push_back(p.norm());
@@ -63,9 +60,7 @@ mapping::Keyframe MakeFrame(const Scene& s, const geometry::EquirectCamera& cam,
     Eigen::Vector2d uv;
     if (!cam.Project(p_in_cam, &uv)) continue;
     uv += pixel_noise * Eigen::Vector2d(n01(rng), n01(rng));
-    cv::KeyPoint k;
-    k.pt = cv::Point2f(uv.x() - 0.5f, uv.y() - 0.5f);
-    f.keypoints.push_back(k);
+    f.octaves.push_back(0);
     f.uv.push_back(uv);
     f.bearings.push_back(cam.Unproject(uv));
     f.ranges.push_back(0.0);
@@ -130,7 +125,7 @@ TEST(Tracker, KeyframeDecisionWaitsTheMinimumGapForTheRatioTest) {
     Scene s = MakeScene(rng, cam);
     mapping::Keyframe frame = MakeFrame(s, cam, truth, 0.0, rng);
     // Only the first `keep` features: fewer than 0.6 of the reference's 400.
-    frame.keypoints.resize(keep);
+    frame.octaves.resize(keep);
     frame.uv.resize(keep);
     frame.bearings.resize(keep);
     frame.ranges.resize(keep);
@@ -236,10 +231,7 @@ TEST(Tracker, CompetingGuessBeatsAWrongButSuccessfulOwnGuess) {
     copy.observations.clear();
     Eigen::Vector2d uv;
     if (!cam.Project(copy.p_in_world, &uv)) continue;
-    cv::KeyPoint k;
-    k.pt = cv::Point2f(uv.x() - 0.5f, uv.y() - 0.5f);
-    k.octave = 0;
-    ref.keypoints.push_back(k);
+    ref.octaves.push_back(0);
     ref.uv.push_back(uv);
     ref.bearings.push_back(copy.p_in_world.normalized());
     ref.ranges.push_back(copy.p_in_world.norm());

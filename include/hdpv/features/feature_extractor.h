@@ -1,4 +1,5 @@
 #pragma once
+#include <cstdint>
 // ORB features on the equirectangular panorama, spread over a grid.
 //
 // Pyramid: n_levels levels, level l the grey image resized by scale_factor^-l
@@ -110,6 +111,10 @@ struct FrameFeatures {
 
   size_t size() const { return keypoints.size(); }
 };
+
+// Each keypoint's pyramid level as one byte (what keyframes keep of it).
+// Throws ContractError on a level outside [0, 127].
+std::vector<std::int8_t> Octaves(const std::vector<cv::KeyPoint>& keypoints);
 
 class FeatureExtractor {
  public:

@@ -1,4 +1,5 @@
 #pragma once
+#include <cstdint>
 // A keyframe: pose, features and the feature -> landmark association. Owned by
 // mapping::Map by value; refer to it by KeyframeId.
 #include <Eigen/Core>
@@ -20,7 +21,10 @@ struct Keyframe {
   geometry::EquirectCamera camera;  // resolution: bearing sigma = pi / H * scale^octave
 
   // Per feature i (all of the same length):
-  std::vector<cv::KeyPoint> keypoints;   // OpenCV image coordinates, octave
+  // Pyramid level (ORB octave). The keypoint itself is not kept: uv holds
+  // its position, and a cv::KeyPoint cost 28 bytes per feature (about 56 KB
+  // per keyframe at 2000 features) for the one byte read.
+  std::vector<std::int8_t> octaves;
   cv::Mat descriptors;                   // N x 32 CV_8U (row i)
   std::vector<Eigen::Vector2d> uv;       // continuous equirect coordinates
   std::vector<Eigen::Vector3d> bearings;  // unit, camera frame
