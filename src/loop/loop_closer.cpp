@@ -521,6 +521,10 @@ LoopResult LoopCloser::Process(mapping::Map* map, KeyframeId kf) {
     since_last_loop_ = 0;
     break;
   }
+  // Only a query's own direct index is ever read (guided matching against
+  // its candidates); an older keyframe is only scored by its BoW vector. The
+  // index is ~17 KB per keyframe, kept for every one until now.
+  indexed_.at(kf).features = FeatureVector();
   loops_detected_ += result.detected ? 1 : 0;
   loops_closed_ += result.closed ? 1 : 0;
   result.time_s = Seconds(t0);

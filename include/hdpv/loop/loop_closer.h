@@ -328,7 +328,7 @@ class LoopCloser {
  private:
   struct Indexed {
     BowVector bow;
-    FeatureVector features;
+    FeatureVector features;  // emptied once the keyframe was processed as a query
   };
   const Indexed& Index(const mapping::Map& map, KeyframeId kf);
   // BoW candidates (consistent, best first; .second false), then spatial ones (.second true).
