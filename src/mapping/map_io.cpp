@@ -99,9 +99,7 @@ Landmark ReadLandmark(core::BinaryReader* r) {
     o.keyframe = ReadId<KeyframeId>(r);
     o.feature = r->Pod<int>();
   }
-  const std::uint8_t origin = r->Pod<std::uint8_t>();
-  if (origin > static_cast<std::uint8_t>(LandmarkOrigin::kTriangulation)) r->Fail("corrupt landmark origin");
-  lm.origin = static_cast<LandmarkOrigin>(origin);
+  lm.origin = r->Enum(LandmarkOrigin::kTriangulation, "landmark origin");
   lm.created_by = ReadId<KeyframeId>(r);
   lm.creation_range_m = r->Pod<double>();
   lm.modified_by_depth = r->Bool();
@@ -113,6 +111,20 @@ Landmark ReadLandmark(core::BinaryReader* r) {
   lm.min_distance_m = r->Pod<double>();
   lm.max_distance_m = r->Pod<double>();
   return lm;
+}
+
+// `count`, then that many records, each with an id the map's counter has
+// handed out and no other record has.
+template <class Id, class T>
+void ReadById(core::BinaryReader* r, T (*read_one)(core::BinaryReader*), const IdGenerator<Id>& ids,
+              const std::string& what, std::map<Id, T>* out) {
+  const size_t count = r->Size(1);
+  for (size_t i = 0; i < count; ++i) {
+    T item = read_one(r);
+    const Id id = item.id;
+    if (!id.Valid() || id.value >= ids.Peek() || !out->emplace(id, std::move(item)).second)
+      r->Fail("corrupt: " + what + " id " + std::to_string(id.value));
+  }
 }
 
 }  // namespace
@@ -183,22 +195,8 @@ Map Map::Load(core::BinaryReader* r, const MapOptions& options) {
   if (r->Bool()) map.up_in_world_ = r->Matrix<Eigen::Vector3d>();
   map.keyframe_ids_ = IdGenerator<KeyframeId>(r->Pod<KeyframeId::value_type>());
   map.landmark_ids_ = IdGenerator<LandmarkId>(r->Pod<LandmarkId::value_type>());
-  const size_t keyframes = r->Size(1);
-  for (size_t i = 0; i < keyframes; ++i) {
-    Keyframe kf = ReadKeyframe(r);
-    const KeyframeId id = kf.id;
-    if (!id.Valid() || id.value >= map.keyframe_ids_.Peek() ||
-        !map.keyframes_.emplace(id, std::move(kf)).second)
-      r->Fail("corrupt: keyframe id " + std::to_string(id.value));
-  }
-  const size_t landmarks = r->Size(1);
-  for (size_t i = 0; i < landmarks; ++i) {
-    Landmark lm = ReadLandmark(r);
-    const LandmarkId id = lm.id;
-    if (!id.Valid() || id.value >= map.landmark_ids_.Peek() ||
-        !map.landmarks_.emplace(id, std::move(lm)).second)
-      r->Fail("corrupt: landmark id " + std::to_string(id.value));
-  }
+  ReadById(r, ReadKeyframe, map.keyframe_ids_, "keyframe", &map.keyframes_);
+  ReadById(r, ReadLandmark, map.landmark_ids_, "landmark", &map.landmarks_);
   try {
     map.CheckConsistency();
   } catch (const ContractError& e) {

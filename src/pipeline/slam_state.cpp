@@ -58,9 +58,7 @@ FrameRecord ReadRecord(BinaryReader* r) {
   FrameRecord f;
   f.id = ReadId<FrameId>(r);
   f.timestamp_s = r->Pod<double>();
-  const std::uint8_t state = r->Pod<std::uint8_t>();
-  if (state > static_cast<std::uint8_t>(FrameState::kSkipped)) r->Fail("corrupt frame record state");
-  f.state = static_cast<FrameState>(state);
+  f.state = r->Enum(FrameState::kSkipped, "frame record state");
   f.reference = ReadId<KeyframeId>(r);
   f.cam_from_reference = mapping::ReadRigid(r);
   f.cam_from_world = mapping::ReadRigid(r);

@@ -82,6 +82,13 @@ class BinaryReader {
     if (!v.empty()) Bytes(v.data(), v.size() * sizeof(T));
     return v;
   }
+  // An enum stored as one byte; a value past `last` fails as "corrupt <what>".
+  template <class E>
+  E Enum(E last, const std::string& what) {
+    const std::uint8_t v = Pod<std::uint8_t>();
+    if (v > static_cast<std::uint8_t>(last)) Fail("corrupt " + what);
+    return static_cast<E>(v);
+  }
   template <class M>
   M Matrix() {
     M m;
