@@ -1,5 +1,6 @@
 // hdpv_slam: runs HDPV-SLAM on a YUTO-layout sequence.
 #include <CLI/CLI.hpp>
+#include <cmath>
 #include <cstdio>
 #include <iostream>
 
@@ -82,7 +83,14 @@ int main(int argc, char** argv) {
     std::printf("frames %zu  lost %zu  skipped %zu  keyframes %zu  map points %zu  %.1f s  %.1f fps\n",
                 s.frames, s.frames_lost, s.frames_skipped, s.keyframes, s.map_points, s.wall_s, s.fps);
     if (s.has_metrics) {
-      std::printf("ATE %.3f m  RTE %.3f %%  RRE %.5f deg/m\n", s.ate_rmse_m, s.rte_percent, s.rre_deg_per_m);
+      if (std::isfinite(s.rte_percent)) {
+        std::printf("ATE %.3f m  RTE %.3f %%  RRE %.5f deg/m\n", s.ate_rmse_m, s.rte_percent, s.rre_deg_per_m);
+      } else {
+        // A route shorter than every sub-trajectory length has no RTE / RRE.
+        std::printf("ATE %.3f m  RTE n/a  RRE n/a (the route is shorter than the shortest of "
+                    "evaluation.kitti.lengths)\n",
+                    s.ate_rmse_m);
+      }
     }
     std::printf("outputs in %s%s\n", output.c_str(),
                 s.has_metrics ? " (report.html, metrics.json, trajectory_tum.txt, run.log)" : "");

@@ -59,7 +59,7 @@ void BM_Sim3PoseGraph(benchmark::State& state) {
   state.counters["initial_cost"] = initial_cost;
   state.counters["final_cost"] = final_cost;
 }
-BENCHMARK(BM_Sim3PoseGraph)->Args({1000, 20})->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Sim3PoseGraph)->Args({1000, 20})->Args({5000, 20})->Unit(benchmark::kMillisecond);
 
 std::vector<hdpv::loop::Descriptor> RandomDescriptors(int n, std::mt19937_64& rng) {
   // Clustered around 200 prototypes so the tree is not degenerate.

@@ -74,10 +74,10 @@ hdpv::mapping::Map MakeStreetMap(int num_keyframes, int num_points, std::mt19937
       const Eigen::Vector3d p_in_cam = kf.cam_from_world * points[j];
       if (p_in_cam.norm() > 20) continue;
       kf.octaves.push_back(0);
-      kf.uv.emplace_back(0, 0);
-      kf.bearings.push_back(Perturb(p_in_cam.normalized(), sigma * 0.7, rng));
-      if (u(rng) < 0.05) kf.bearings.back() = Perturb(kf.bearings.back(), 0.1, rng);
-      kf.ranges.push_back(p_in_cam.norm() < 12 ? p_in_cam.norm() : 0.0);
+      Eigen::Vector3d b = Perturb(p_in_cam.normalized(), sigma * 0.7, rng);
+      if (u(rng) < 0.05) b = Perturb(b, 0.1, rng);
+      kf.bearings.push_back(b.cast<float>());
+      kf.ranges.push_back(p_in_cam.norm() < 12 ? static_cast<float>(p_in_cam.norm()) : 0.f);
       kf.landmarks.push_back(LandmarkId(static_cast<uint32_t>(j)));
       kf.descriptors.push_back(desc[j]);
     }

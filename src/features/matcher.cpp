@@ -28,9 +28,10 @@ void MatchOptions::Check() const {
 FeatureGrid::FeatureGrid(const FrameFeatures& frame, int cell_px)
     : FeatureGrid(frame.camera, frame.uv, Octaves(frame.keypoints), cell_px) {}
 
-FeatureGrid::FeatureGrid(const geometry::EquirectCamera& camera, const std::vector<Eigen::Vector2d>& uv,
+FeatureGrid::FeatureGrid(const geometry::EquirectCamera& camera, std::vector<Eigen::Vector2d> uv_in,
                          std::vector<std::int8_t> octaves, int cell_px)
-    : camera_(&camera), uv_(&uv), octaves_(std::move(octaves)), cell_px_(cell_px) {
+    : camera_(&camera), uv_(std::move(uv_in)), octaves_(std::move(octaves)), cell_px_(cell_px) {
+  const std::vector<Eigen::Vector2d>& uv = uv_;
   HDPV_CHECK(cell_px > 0, "cell_px must be > 0");
   HDPV_CHECK(uv.size() == octaves_.size(), "uv and octaves differ in size");
   cols_ = std::max(1, (camera.width() + cell_px - 1) / cell_px);
@@ -63,8 +64,8 @@ std::vector<int> FeatureGrid::InRadius(const Eigen::Vector2d& uv, double radius,
         const int level = octaves_[static_cast<size_t>(i)];
         if (min_level >= 0 && level < min_level) continue;
         if (max_level >= 0 && level > max_level) continue;
-        const double du = cam.WrapDeltaU((*uv_)[static_cast<size_t>(i)].x() - uv.x());
-        const double dv = (*uv_)[static_cast<size_t>(i)].y() - uv.y();
+        const double du = cam.WrapDeltaU(uv_[static_cast<size_t>(i)].x() - uv.x());
+        const double dv = uv_[static_cast<size_t>(i)].y() - uv.y();
         if (du * du + dv * dv <= r2) out.push_back(i);
       }
     }

@@ -408,11 +408,11 @@ LoopVerification VerifyLoopCandidate(const mapping::Map& map, const Vocabulary& 
     // The query's own depth is measured in its frame, so it carries none of
     // the drift accumulated between the keyframes that made its landmarks.
     if (options.query_depth_first && q.ranges[f] > 0)
-      a = q.bearings[f] * q.ranges[f];
+      a = q.Bearing(f) * q.Range(f);
     else if (own != nullptr)
       a = q.cam_from_world * own->p_in_world;
     else if (q.ranges[f] > 0)
-      a = q.bearings[f] * q.ranges[f];
+      a = q.Bearing(f) * q.Range(f);
     else
       continue;
     pa.push_back(a);

@@ -71,10 +71,10 @@ LocalBAStats RunLocalBundleAdjustment(Map& map, KeyframeId kf_id, const LocalBAO
       optim::BAObservation ob;
       ob.pose = it->second;
       ob.point = point;
-      ob.bearing = kf.bearings[o.feature];
+      ob.bearing = kf.Bearing(o.feature);
       ob.sigma_rad = map.BearingSigma(kf, o.feature);
       if (options.use_range_priors && kf.ranges[o.feature] > 0) {
-        ob.range_m = kf.ranges[o.feature];
+        ob.range_m = kf.Range(o.feature);
         ++stats.range_priors;
       }
       problem.observations.push_back(ob);

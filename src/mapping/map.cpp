@@ -39,12 +39,26 @@ int Keyframe::NumLandmarks() const {
       std::count_if(landmarks.begin(), landmarks.end(), [](LandmarkId id) { return id.Valid(); }));
 }
 
+Eigen::Vector2d Keyframe::Uv(int i) const {
+  const Eigen::Vector3d b = Bearing(i);
+  Eigen::Vector2d uv;
+  // A bearing on the pole has no longitude: any u is the same point.
+  if (!camera.Project(b, &uv)) uv = Eigen::Vector2d(0.0, b.z() > 0 ? 0.0 : camera.height());
+  return uv;
+}
+
+std::vector<Eigen::Vector2d> Keyframe::Uvs() const {
+  std::vector<Eigen::Vector2d> out(bearings.size());
+  for (int i = 0; i < NumFeatures(); ++i) out[static_cast<size_t>(i)] = Uv(i);
+  return out;
+}
+
 void Keyframe::CheckSizes() const {
   const size_t n = bearings.size();
-  HDPV_CHECK(octaves.size() == n && uv.size() == n && ranges.size() == n && landmarks.size() == n &&
+  HDPV_CHECK(octaves.size() == n && ranges.size() == n && landmarks.size() == n &&
                  static_cast<size_t>(descriptors.rows) == n,
              "keyframe " << id << ": per-feature arrays differ in length (bearings " << n << ", octaves "
-                         << octaves.size() << ", uv " << uv.size() << ", ranges " << ranges.size()
+                         << octaves.size() << ", ranges " << ranges.size()
                          << ", landmarks " << landmarks.size() << ", descriptors " << descriptors.rows
                          << ")");
 }

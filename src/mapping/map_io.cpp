@@ -7,13 +7,13 @@ namespace {
 
 constexpr std::uint32_t kMapTag = 0x4d415031;  // "MAP1"
 
-void WriteVec3s(core::BinaryWriter* w, const std::vector<Eigen::Vector3d>& v) {
+void WriteVec3fs(core::BinaryWriter* w, const std::vector<Eigen::Vector3f>& v) {
   w->Size(v.size());
-  for (const Eigen::Vector3d& x : v) w->Matrix(x);
+  for (const Eigen::Vector3f& x : v) w->Matrix(x);
 }
-std::vector<Eigen::Vector3d> ReadVec3s(core::BinaryReader* r) {
-  std::vector<Eigen::Vector3d> v(r->Size(3 * sizeof(double)));
-  for (Eigen::Vector3d& x : v) x = r->Matrix<Eigen::Vector3d>();
+std::vector<Eigen::Vector3f> ReadVec3fs(core::BinaryReader* r) {
+  std::vector<Eigen::Vector3f> v(r->Size(3 * sizeof(float)));
+  for (Eigen::Vector3f& x : v) x = r->Matrix<Eigen::Vector3f>();
   return v;
 }
 
@@ -26,9 +26,7 @@ void WriteKeyframe(core::BinaryWriter* w, const Keyframe& kf) {
   w->Pod(kf.camera.height());
   w->PodVector(kf.octaves);
   WriteMat(w, kf.descriptors);
-  w->Size(kf.uv.size());
-  for (const Eigen::Vector2d& x : kf.uv) w->Matrix(x);
-  WriteVec3s(w, kf.bearings);
+  WriteVec3fs(w, kf.bearings);
   w->PodVector(kf.ranges);
   WriteIds(w, kf.landmarks);
   w->Matrix(kf.up_in_cam);
@@ -49,17 +47,15 @@ Keyframe ReadKeyframe(core::BinaryReader* r) {
   kf.camera = geometry::EquirectCamera(width, height);
   kf.octaves = r->PodVector<std::int8_t>();
   kf.descriptors = ReadMat(r);
-  kf.uv.resize(r->Size(2 * sizeof(double)));
-  for (Eigen::Vector2d& x : kf.uv) x = r->Matrix<Eigen::Vector2d>();
-  kf.bearings = ReadVec3s(r);
-  kf.ranges = r->PodVector<double>();
+  kf.bearings = ReadVec3fs(r);
+  kf.ranges = r->PodVector<float>();
   kf.landmarks = ReadIds<LandmarkId>(r);
   kf.up_in_cam = r->Matrix<Eigen::Vector3d>();
   kf.up_sigma_rad = r->Pod<double>();
   kf.parent = ReadId<KeyframeId>(r);
   kf.loop_edges = ReadIds<KeyframeId>(r);
   const size_t n = kf.bearings.size();
-  if (kf.octaves.size() != n || kf.uv.size() != n || kf.ranges.size() != n || kf.landmarks.size() != n ||
+  if (kf.octaves.size() != n || kf.ranges.size() != n || kf.landmarks.size() != n ||
       static_cast<size_t>(kf.descriptors.rows) != n)
     r->Fail("corrupt keyframe " + std::to_string(kf.id.value) + ": per-feature arrays differ in length");
   return kf;

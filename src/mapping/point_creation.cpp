@@ -34,10 +34,10 @@ std::vector<LandmarkId> CreateLandmarksFromDepth(Map& map, KeyframeId kf_id,
   const Keyframe& kf = map.keyframe(kf_id);
   const geometry::Rigid3d world_from_cam = kf.WorldFromCam();
   for (int i = 0; i < kf.NumFeatures(); ++i) {
-    const double d = kf.ranges[i];
+    const double d = kf.Range(i);
     if (kf.landmarks[i].Valid() || !(d > 0) || d > options.max_depth_range_m) continue;
     Landmark lm;
-    lm.p_in_world = world_from_cam * (kf.bearings[i] * d);
+    lm.p_in_world = world_from_cam * (kf.Bearing(i) * d);
     lm.descriptor = kf.descriptors.row(i).clone();
     lm.origin = LandmarkOrigin::kDepth;
     lm.created_by = kf_id;
@@ -96,7 +96,7 @@ std::vector<LandmarkId> CreateLandmarksByTriangulation(Map& map, KeyframeId kf_i
         if (kf.landmarks[i].Valid()) continue;
         if (kf.ranges[i] > 0 && !options.triangulate_features_with_range) continue;
         const double s1 = map.BearingSigma(kf, i);
-        const Eigen::Vector3d n = nb_from_kf.translation.cross(nb_from_kf.rotation * kf.bearings[i]);
+        const Eigen::Vector3d n = nb_from_kf.translation.cross(nb_from_kf.rotation * kf.Bearing(i));
         const double nn = n.norm();
         if (!(nn > 0)) continue;  // along the baseline: no epipolar plane
         const Eigen::Vector3d unit_n = n / nn;
@@ -104,7 +104,7 @@ std::vector<LandmarkId> CreateLandmarksByTriangulation(Map& map, KeyframeId kf_i
         int best = std::numeric_limits<int>::max(), second = best, best_j = -1;
         for (int j : free_nb) {
           const double s2 = sigma_nb[j];
-          if (std::abs(unit_n.dot(nb.bearings[j])) > options.max_epipolar_sigmas * std::sqrt(s1 * s1 + s2 * s2)) {
+          if (std::abs(unit_n.dot(nb.Bearing(j))) > options.max_epipolar_sigmas * std::sqrt(s1 * s1 + s2 * s2)) {
             continue;
           }
           const int d = features::HammingDistance(d1, nb.descriptors.ptr<std::uint8_t>(j));
@@ -139,8 +139,8 @@ std::vector<LandmarkId> CreateLandmarksByTriangulation(Map& map, KeyframeId kf_i
       const Keyframe& k = map.keyframe(kf_id);
       const Keyframe& n = map.keyframe(nb_id);
       const std::vector<optim::BearingView> views = {
-          {k.cam_from_world, k.bearings[i], map.BearingSigma(k, i)},
-          {n.cam_from_world, n.bearings[j], map.BearingSigma(n, j)}};
+          {k.cam_from_world, k.Bearing(i), map.BearingSigma(k, i)},
+          {n.cam_from_world, n.Bearing(j), map.BearingSigma(n, j)}};
       const auto p = optim::TriangulateBearings(views, options.triangulation);
       if (!p) continue;
       Landmark lm;

@@ -53,7 +53,7 @@ std::array<std::uint8_t, 3> DepthColour(double range_m) {
 }
 
 std::vector<FeatureDepth> ClassifyFeatureDepth(const std::vector<Eigen::Vector2d>& uv,
-                                               const std::vector<double>& ranges,
+                                               const std::vector<float>& ranges,
                                                const std::vector<bool>& triangulated,
                                                const cv::Mat& sparse_range) {
   std::vector<FeatureDepth> kinds(uv.size(), FeatureDepth::kNone);

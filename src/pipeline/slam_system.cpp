@@ -106,23 +106,25 @@ mapping::Keyframe SlamSystem::MakeFrame(const io::Frame& frame, features::FrameF
   kf.camera = camera;
   kf.octaves = features::Octaves(f.keypoints);
   kf.descriptors = f.descriptors;
-  kf.uv = std::move(f.uv);
-  kf.bearings = std::move(f.bearings);
-  kf.ranges.resize(kf.uv.size());
+  const size_t n = f.uv.size();
+  kf.bearings.resize(n);
+  kf.ranges.resize(n);
   size_t with_range = 0;
-  for (size_t i = 0; i < kf.uv.size(); ++i) {
-    kf.ranges[i] = depth::SampleDepth(dense, kf.uv[i]);
+  for (size_t i = 0; i < n; ++i) {
+    kf.bearings[i] = f.bearings[i].cast<float>();
+    kf.ranges[i] = depth::SampleDepth(dense, f.uv[i]);
     with_range += kf.ranges[i] > 0;
   }
-  kf.landmarks.assign(kf.uv.size(), LandmarkId());
-  stats_.sum_or_fraction += kf.uv.empty() ? 0.0 : static_cast<double>(with_range) / kf.uv.size();
+  kf.landmarks.assign(n, LandmarkId());
+  stats_.sum_or_fraction += n == 0 ? 0.0 : static_cast<double>(with_range) / n;
   times->features += sw.ElapsedMs();
   return kf;
 }
 
 void SlamSystem::RecordFeatureDepth(const mapping::Keyframe& frame, const FrameDepthImages& images,
                                     const cv::Mat& image, bool tracked, FrameRecord* record) {
-  const size_t n = frame.uv.size();
+  const size_t n = frame.bearings.size();
+  const std::vector<Eigen::Vector2d> uv = frame.Uvs();
   std::vector<bool> matched(n, false), triangulated(n, false);
   for (size_t i = 0; tracked && i < n; ++i) {
     if (!frame.landmarks[i].Valid()) continue;
@@ -131,7 +133,7 @@ void SlamSystem::RecordFeatureDepth(const mapping::Keyframe& frame, const FrameD
     triangulated[i] = lm && lm->origin == mapping::LandmarkOrigin::kTriangulation;
   }
   const std::vector<FeatureDepth> kinds =
-      ClassifyFeatureDepth(frame.uv, frame.ranges, triangulated, images.sparse_range);
+      ClassifyFeatureDepth(uv, frame.ranges, triangulated, images.sparse_range);
   record->features = static_cast<int>(n);
   record->depth = CountFeatureDepth(kinds);
   if (std::find(snapshot_frames_.begin(), snapshot_frames_.end(), record->id.value) ==
@@ -139,7 +141,7 @@ void SlamSystem::RecordFeatureDepth(const mapping::Keyframe& frame, const FrameD
     return;
   }
   FrameSnapshot snap =
-      MakeFrameSnapshot(image, images, extractor_.Mask(image.cols, image.rows), frame.uv, kinds, matched);
+      MakeFrameSnapshot(image, images, extractor_.Mask(image.cols, image.rows), uv, kinds, matched);
   snap.frame = static_cast<int>(record->id.value);
   snap.timestamp_s = record->timestamp_s;
   snapshots_.push_back(std::move(snap));
@@ -187,7 +189,7 @@ void SlamSystem::MeasureUp(const cv::Mat& image, mapping::Keyframe* kf) {
 
 bool SlamSystem::Initialise(mapping::Keyframe frame, const cv::Mat& image, FrameRecord* record) {
   const size_t with_range =
-      std::count_if(frame.ranges.begin(), frame.ranges.end(), [](double r) { return r > 0; });
+      std::count_if(frame.ranges.begin(), frame.ranges.end(), [](float r) { return r > 0; });
   auto refuse = [&](size_t n, const char* what) {
     HDPV_LOG_WARN("frame {}: no map started: {} {}, mapping.min_initial_landmarks is {}", record->id.value, n,
                   what, options_.mapping.min_initial_landmarks);
@@ -370,8 +372,8 @@ void SlamSystem::ProcessFrame(PreparedFrame prepared) {
       std::vector<tracking::AssociationFeature> assoc(current.NumFeatures());
       for (int i = 0; i < current.NumFeatures(); ++i) {
         assoc[i].landmark = current.landmarks[i];
-        assoc[i].bearing = current.bearings[i];
-        assoc[i].range_m = current.ranges[i];
+        assoc[i].bearing = current.Bearing(i);
+        assoc[i].range_m = current.Range(i);
       }
       const tracking::DepthAssociationStats association = tracking::AssociateDepth(
           options_.depth_association, record.id, current.cam_from_world.Inverse(), assoc, &map_);

@@ -7,7 +7,7 @@
 namespace hdpv::tracking {
 
 features::FeatureGrid MakeFeatureGrid(const mapping::Keyframe& frame) {
-  return features::FeatureGrid(frame.camera, frame.uv, frame.octaves);
+  return features::FeatureGrid(frame.camera, frame.Uvs(), frame.octaves);
 }
 
 ProjectionMatchStats MatchByProjection(const mapping::Map& map, const std::vector<LandmarkId>& landmarks,
@@ -84,9 +84,9 @@ int SearchAndOptimizePose(const mapping::Map& map, const std::vector<LandmarkId>
     if (!id.Valid()) continue;
     optim::PoseObservation o;
     o.p_in_world = map.landmark(id).p_in_world;
-    o.bearing = frame->bearings[i];
+    o.bearing = frame->Bearing(i);
     o.sigma_rad = map.BearingSigma(*frame, i);
-    o.range_m = frame->ranges[i];
+    o.range_m = frame->Range(i);
     obs.push_back(o);
     feature_of.push_back(i);
   }

@@ -118,6 +118,26 @@ TEST(SlamE2E, AccuracyWithinRegressionThresholds) {
   EXPECT_GE(JsonNumber(m, "keyframes_measured"), 0.9 * JsonNumber(m, "keyframes"));
 }
 
+// A 20 m route (the CI sequence's first 25 frames): shorter than any KITTI
+// length, so no RTE / RRE, which the console and metrics.json say; every
+// frame is still posed with metric scale (a collapse gives ATE of metres).
+TEST(SlamE2E, ShortRouteIsTrackedAndHasNoRte) {
+  ASSERT_FALSE(Sequence().empty());
+  const fs::path out = kWork / "run_short";
+  const fs::path console = kWork / "run_short_console.txt";
+  ASSERT_EQ(RunCmd(Slam(out, "--set dataset.last_frame=24 --set lidar_map.enabled=false") + " >" +
+                   console.string() + " 2>&1"),
+            0);
+  const std::string text = Read(console);
+  EXPECT_NE(text.find("RTE n/a"), std::string::npos) << text;
+  EXPECT_EQ(text.find("nan"), std::string::npos) << text;
+  const std::string m = Read(out / "metrics.json");
+  EXPECT_NE(m.find("\"rte_percent\": null"), std::string::npos);
+  EXPECT_EQ(JsonNumber(m, "frames"), 25);
+  EXPECT_EQ(JsonNumber(m, "frames_tracked"), 25);
+  EXPECT_LT(JsonNumber(m, "ate_rmse_m"), 0.3);
+}
+
 // output.frame=utm: the first tracked frame sits at its reference pose in
 // UTM (East/North/Height of the ground-truth file), the rest follows.
 TEST(SlamE2E, UtmOutputAnchoredAtTheFirstReferencePose) {

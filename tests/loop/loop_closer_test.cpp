@@ -78,12 +78,9 @@ class RingMapper {
     for (size_t f = 0; f < visible.size(); ++f) {
       const int j = visible[f];
       const Eigen::Vector3d p = cw * ring_.points[j];
-      Eigen::Vector2d uv;
-      kf.camera.Project<double>(p, &uv);
-      kf.uv.push_back(uv);
       kf.octaves.push_back(0);
-      kf.bearings.push_back(p.normalized());
-      kf.ranges.push_back(p.norm());
+      kf.bearings.push_back(p.normalized().cast<float>());
+      kf.ranges.push_back(static_cast<float>(p.norm()));
       cv::Mat row = kf.descriptors.row(static_cast<int>(f));
       ring_.descriptors[descriptor_of_[j]].copyTo(row);
       row.at<uint8_t>(0, (*rng_)() % 32) ^= static_cast<uint8_t>(1u << ((*rng_)() % 8));
@@ -222,7 +219,7 @@ TEST(LoopCloser, ClosesDriftedRingAndFusesLandmarks) {
   const mapping::Keyframe& q = map.keyframe(ids.back());
   for (int f = 0; f < q.NumFeatures(); ++f) {
     if (!q.landmarks[f].Valid()) continue;
-    const Eigen::Vector3d truth_in_cam = q.bearings[f] * q.ranges[f];  // exact: ranges are noise-free
+    const Eigen::Vector3d truth_in_cam = q.Bearing(f) * q.Range(f);  // exact: ranges are noise-free
     lm_err += (q.cam_from_world * map.landmark(q.landmarks[f]).p_in_world - truth_in_cam).norm();
     ++n;
   }

@@ -65,7 +65,7 @@ TEST(LocalBA, RemovesOutlierObservations) {
   Keyframe& kf = map.MutableKeyframe(current);
   std::vector<int> corrupted;
   for (int i = 0; i < kf.NumFeatures(); i += 25) {
-    kf.bearings[i] = (kf.bearings[i] + Eigen::Vector3d(0, 0, 0.2)).normalized();
+    kf.bearings[i] = (kf.bearings[i] + Eigen::Vector3f(0, 0, 0.2f)).normalized();
     kf.ranges[i] = 0;  // no range prior to fight with
     corrupted.push_back(i);
   }
@@ -103,7 +103,7 @@ TEST(LocalBA, ErasesLandmarksBeyondMaxRange) {
     map.RemoveObservation(kf.landmarks[free], current);
     map.MutableKeyframe(current).ranges[free] = 0;
     Landmark far;
-    far.p_in_world = kf.CentreInWorld() + kf.WorldFromCam().rotation * kf.bearings[free] * 3000.0;
+    far.p_in_world = kf.CentreInWorld() + kf.WorldFromCam().rotation * kf.Bearing(free) * 3000.0;
     far.descriptor = kf.descriptors.row(free).clone();
     const LandmarkId id = map.AddLandmark(far);
     map.AddObservation(id, current, free);

@@ -9,6 +9,29 @@
 namespace hdpv::mapping {
 namespace {
 
+// A keyframe keeps float bearings and no image positions: Uv() gives the
+// position back from the bearing, across the seam and near the poles.
+TEST(Keyframe, UvFromTheFloatBearingIsTheFeaturePosition) {
+  Keyframe kf;
+  kf.camera = geometry::EquirectCamera(1024, 512);
+  const std::vector<Eigen::Vector2d> uv = {
+      {0.5, 256.0}, {1023.9, 256.0}, {512.25, 0.75}, {100.4, 511.2}, {777.7, 123.4}, {0.01, 400.0}};
+  for (const Eigen::Vector2d& x : uv) kf.bearings.push_back(kf.camera.Unproject(x).cast<float>());
+  for (size_t i = 0; i < uv.size(); ++i) {
+    const Eigen::Vector2d back = kf.Uv(static_cast<int>(i));
+    // Single precision: about 1e-5 px at 1024 px; the seam wraps.
+    EXPECT_NEAR(kf.camera.WrapDeltaU(back.x() - uv[i].x()), 0.0, 2e-3) << i;
+    EXPECT_NEAR(back.y(), uv[i].y(), 2e-3) << i;
+    EXPECT_GE(back.x(), 0.0);
+    EXPECT_LT(back.x(), 1024.0);
+  }
+  EXPECT_EQ(kf.Uvs().size(), uv.size());
+  // A bearing on the pole has no longitude; it still maps to the image's edge.
+  kf.bearings = {Eigen::Vector3f::UnitZ(), -Eigen::Vector3f::UnitZ()};
+  EXPECT_EQ(kf.Uv(0).y(), 0.0);
+  EXPECT_EQ(kf.Uv(1).y(), 512.0);
+}
+
 TEST(Map, LinkedMapIsConsistentAndCovisibilityWeightsAreSharedCounts) {
   std::mt19937 rng(40);
   testing::Street s = testing::MakeStreet(8, 400, 2.0, rng);
@@ -122,9 +145,8 @@ TEST(Map, DescriptorIsTheMostRepresentative) {
     Keyframe kf = proto;
     kf.octaves = {0};
     kf.descriptors = d.clone();
-    kf.uv = {Eigen::Vector2d(1, 1)};
-    kf.bearings = {Eigen::Vector3d::UnitX()};
-    kf.ranges = {0.0};
+    kf.bearings = {Eigen::Vector3f::UnitX()};
+    kf.ranges = {0.f};
     kf.landmarks = {LandmarkId()};
     const KeyframeId id = map.AddKeyframe(kf);
     map.AddObservation(lm, id, 0);

@@ -57,12 +57,9 @@ inline Keyframe MakeKeyframe(Street& s, int i, double max_view_m, double depth_r
     const int j = visible[f];
     const Eigen::Vector3d p_in_cam = s.cam_from_world[i] * s.points[j];
     const Eigen::Vector3d b = p_in_cam.normalized();
-    Eigen::Vector2d uv;
-    kf.camera.Project<double>(p_in_cam, &uv);
-    kf.uv.push_back(uv);
     kf.octaves.push_back(0);
-    kf.bearings.push_back(b);
-    kf.ranges.push_back(p_in_cam.norm() < depth_range_m ? p_in_cam.norm() : 0.0);
+    kf.bearings.push_back(b.cast<float>());
+    kf.ranges.push_back(p_in_cam.norm() < depth_range_m ? static_cast<float>(p_in_cam.norm()) : 0.f);
     kf.landmarks.push_back(LandmarkId());
     cv::Mat row = kf.descriptors.row(static_cast<int>(f));
     s.descriptors[j].copyTo(row);

@@ -21,7 +21,9 @@ TEST(PointCreation, FromDepthIsExactAndRecordsProvenance) {
     const Landmark& lm = map.landmark(id);
     ASSERT_EQ(lm.NumObservations(), 1);
     const int f = lm.observations[0].feature;
-    EXPECT_LT((lm.p_in_world - s.points[s.point_of_feature[0][f]]).norm(), 1e-9);
+    // Exact up to the keyframe's single-precision bearing and range (6e-8 relative).
+    const Eigen::Vector3d truth = s.points[s.point_of_feature[0][f]];
+    EXPECT_LT((lm.p_in_world - truth).norm(), 2e-7 * (truth - map.keyframe(kf).CentreInWorld()).norm());
     EXPECT_EQ(lm.origin, LandmarkOrigin::kDepth);
     EXPECT_EQ(lm.created_by, kf);
     EXPECT_EQ(lm.last_depth_frame, map.keyframe(kf).frame);
@@ -56,7 +58,9 @@ TEST(PointCreation, TriangulationMatchesAlongEpipolarAndIsExact) {
       ++wrong;
       continue;
     }
-    EXPECT_LT((lm.p_in_world - s.points[pa]).norm(), 1e-6);
+    // Exact up to the float bearings' 6e-8 rad, which triangulation over a
+    // 3 m baseline at up to 25 m magnifies to some micrometres.
+    EXPECT_LT((lm.p_in_world - s.points[pa]).norm(), 2e-5);
     EXPECT_EQ(lm.origin, LandmarkOrigin::kTriangulation);
     EXPECT_EQ(lm.created_by, b);
     EXPECT_FALSE(lm.last_depth_frame.Valid());

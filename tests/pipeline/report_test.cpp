@@ -149,7 +149,7 @@ TEST(FrameSnapshot, DepthSourcesAndImages) {
   cv::Mat sparse(8, 16, CV_32F, cv::Scalar(0));
   sparse.at<float>(2, 3) = 7.f;
   const std::vector<Eigen::Vector2d> uv = {{3.5, 2.5}, {9.2, 4.1}, {12.0, 6.0}, {1.0, 1.0}};
-  const std::vector<double> ranges = {7.0, 11.0, 0.0, 0.0};
+  const std::vector<float> ranges = {7.f, 11.f, 0.f, 0.f};
   const std::vector<bool> triangulated = {false, false, true, false};
   const auto kinds = ClassifyFeatureDepth(uv, ranges, triangulated, sparse);
   EXPECT_EQ(kinds[0], FeatureDepth::kLidar);

@@ -84,8 +84,17 @@ TEST(KeepSector, KeepsExactlyTheReturnsInsideTheCameraSector) {
 }
 
 // A short sequence with the real rig (the sample preset has it).
+// Removed when the test program exits, so that runs leave no folders behind.
+struct TempDir {
+  fs::path path;
+  ~TempDir() {
+    std::error_code ec;
+    fs::remove_all(path, ec);
+  }
+};
+
 const fs::path& RigSequence() {
-  static const fs::path dir = [] {
+  static const TempDir dir{[] {
     const fs::path d = fs::temp_directory_path() / ("hdpv_rig_test_" + std::to_string(::getpid()));
     sim::SimOptions o = sim::PresetOptions("sample");
     o.seed = 4;
@@ -96,8 +105,8 @@ const fs::path& RigSequence() {
     o.lidar.beam_stride = 2;
     sim::RunSimulation(o, d, true, false);
     return d;
-  }();
-  return dir;
+  }()};
+  return dir.path;
 }
 
 TEST(RealRig, EgoVehicleIsStaticBlackBelowTheBandAndHasNoDepth) {

@@ -36,12 +36,9 @@ Scene MakeScene(std::mt19937& rng, const geometry::EquirectCamera& cam) {
     lm.descriptor = d;
     s.descriptors.push_back(d);
     s.ids.push_back(s.map.AddLandmark(lm));
-    Eigen::Vector2d uv = Eigen::Vector2d::Zero();
-    cam.Project(p, &uv);
     kf.octaves.push_back(0);
-    kf.uv.push_back(uv);
-    kf.bearings.push_back(p.normalized());
-    kf.ranges.push_back(p.norm());
+    kf.bearings.push_back(p.normalized().cast<float>());
+    kf.ranges.push_back(static_cast<float>(p.norm()));
     kf.landmarks.push_back(s.ids.back());
   }
   cv::vconcat(s.descriptors, kf.descriptors);
@@ -61,9 +58,8 @@ mapping::Keyframe MakeFrame(const Scene& s, const geometry::EquirectCamera& cam,
     if (!cam.Project(p_in_cam, &uv)) continue;
     uv += pixel_noise * Eigen::Vector2d(n01(rng), n01(rng));
     f.octaves.push_back(0);
-    f.uv.push_back(uv);
-    f.bearings.push_back(cam.Unproject(uv));
-    f.ranges.push_back(0.0);
+    f.bearings.push_back(cam.Unproject(uv).cast<float>());
+    f.ranges.push_back(0.f);
     f.landmarks.push_back(LandmarkId());
     ds.push_back(s.descriptors[i]);
   }
@@ -126,7 +122,6 @@ TEST(Tracker, KeyframeDecisionWaitsTheMinimumGapForTheRatioTest) {
     mapping::Keyframe frame = MakeFrame(s, cam, truth, 0.0, rng);
     // Only the first `keep` features: fewer than 0.6 of the reference's 400.
     frame.octaves.resize(keep);
-    frame.uv.resize(keep);
     frame.bearings.resize(keep);
     frame.ranges.resize(keep);
     frame.landmarks.resize(keep);
@@ -232,9 +227,8 @@ TEST(Tracker, CompetingGuessBeatsAWrongButSuccessfulOwnGuess) {
     Eigen::Vector2d uv;
     if (!cam.Project(copy.p_in_world, &uv)) continue;
     ref.octaves.push_back(0);
-    ref.uv.push_back(uv);
-    ref.bearings.push_back(copy.p_in_world.normalized());
-    ref.ranges.push_back(copy.p_in_world.norm());
+    ref.bearings.push_back(copy.p_in_world.normalized().cast<float>());
+    ref.ranges.push_back(static_cast<float>(copy.p_in_world.norm()));
     descriptors.push_back(copy.descriptor.AsMat());
     ref.landmarks.push_back(s.map.AddLandmark(copy));
   }

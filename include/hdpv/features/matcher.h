@@ -46,9 +46,9 @@ struct Match {
 class FeatureGrid {
  public:
   explicit FeatureGrid(const FrameFeatures& frame, int cell_px = 16);
-  // The same over any frame-like storage (a keyframe): camera and uv are
-  // referenced, not copied, and must outlive the grid; octaves are copied.
-  FeatureGrid(const geometry::EquirectCamera& camera, const std::vector<Eigen::Vector2d>& uv,
+  // The same over any frame-like storage (a keyframe): the camera is
+  // referenced and must outlive the grid; uv and octaves are held.
+  FeatureGrid(const geometry::EquirectCamera& camera, std::vector<Eigen::Vector2d> uv,
               std::vector<std::int8_t> octaves, int cell_px = 16);
   // Features within radius_px of uv (horizontal distance wraps across the
   // seam), with level in [min_level, max_level] (-1: no bound), ascending index.
@@ -57,7 +57,7 @@ class FeatureGrid {
 
  private:
   const geometry::EquirectCamera* camera_;
-  const std::vector<Eigen::Vector2d>* uv_;
+  std::vector<Eigen::Vector2d> uv_;
   std::vector<std::int8_t> octaves_;
   int cell_px_, cols_, rows_;
   std::vector<std::vector<int>> cells_;

@@ -58,7 +58,7 @@ std::array<std::uint8_t, 3> DepthColour(double range_m);
 // Classifies the features of a frame (uv, ranges as in mapping::Keyframe;
 // triangulated[i]: tracked to a triangulated map point).
 std::vector<FeatureDepth> ClassifyFeatureDepth(const std::vector<Eigen::Vector2d>& uv,
-                                               const std::vector<double>& ranges,
+                                               const std::vector<float>& ranges,
                                                const std::vector<bool>& triangulated,
                                                const cv::Mat& sparse_range);
 FeatureDepthCounts CountFeatureDepth(const std::vector<FeatureDepth>& kinds);
