@@ -349,13 +349,13 @@ int Map::CullRecentLandmarks(std::vector<LandmarkId>* recent, KeyframeId current
   return erased;
 }
 
-std::vector<KeyframeId> Map::CullKeyframes(KeyframeId current, const KeyframeCullingOptions& opt) {
-  std::vector<KeyframeId> erased;
+std::vector<Map::CulledKeyframe> Map::CullKeyframes(KeyframeId current, const KeyframeCullingOptions& opt) {
+  std::vector<CulledKeyframe> erased;
   const KeyframeId first = keyframes_.empty() ? KeyframeId() : keyframes_.begin()->first;
   for (const auto& [kf_id, weight] : Covisible(current)) {
     if (kf_id == first || kf_id == current || !HasKeyframe(kf_id)) continue;
     const Keyframe& kf = keyframe(kf_id);
-    if (!kf.loop_edges.empty()) continue;
+    if (!kf.loop_edges.empty() || !HasKeyframe(kf.parent)) continue;
     int counted = 0, redundant = 0;
     for (int i = 0; i < kf.NumFeatures(); ++i) {
       const LandmarkId id = kf.landmarks[i];
@@ -374,8 +374,9 @@ std::vector<KeyframeId> Map::CullKeyframes(KeyframeId current, const KeyframeCul
       if (others >= opt.min_other_observers) ++redundant;
     }
     if (counted > 0 && redundant >= opt.redundancy_ratio * counted) {
+      erased.push_back(
+          {kf_id, kf.parent, kf.cam_from_world * keyframe(kf.parent).cam_from_world.Inverse()});
       EraseKeyframe(kf_id);
-      erased.push_back(kf_id);
     }
   }
   return erased;

@@ -452,6 +452,7 @@ std::string MetricsJson(const RunFacts& f, const RunSummary& summary, const RunE
   json << "  \"frames\": " << summary.frames << ",\n  \"frames_tracked\": " << f.frames_tracked
        << ",\n  \"frames_lost\": " << st.frames_lost << ",\n  \"frames_skipped\": " << st.frames_skipped
        << ",\n  \"map_segments\": " << st.segments << ",\n  \"keyframes\": " << summary.keyframes
+       << ",\n  \"keyframes_culled\": " << st.keyframes_culled
        << ",\n  \"map_points\": " << summary.map_points
        << ",\n  \"landmarks_from_depth\": " << st.landmarks_from_depth
        << ",\n  \"landmarks_triangulated\": " << st.landmarks_triangulated

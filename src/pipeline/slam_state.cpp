@@ -145,7 +145,7 @@ FrameSnapshot ReadSnapshot(BinaryReader* r) {
 
 // SlamStats is counters and times only, each listed here; the size check
 // stops a field added to it without a line here.
-static_assert(sizeof(SlamStats) == 6 * 8 + 6 * 8 + 7 * 8 + 7 * 8 + 3 * 8 + 2 * 4 + 2 * 8 + 3 * 8,
+static_assert(sizeof(SlamStats) == 6 * 8 + 6 * 8 + 7 * 8 + 7 * 8 + 3 * 8 + 2 * 4 + 2 * 8 + 4 * 8,
               "a field was added to SlamStats: add it to VisitStats");
 template <class S, class F>
 void VisitStats(S& s, F&& f) {
@@ -163,7 +163,7 @@ void VisitStats(S& s, F&& f) {
   for (size_t* v : {&s.ba_runs, &s.up_measured, &s.up_refused}) f(*v);
   for (int* v : {&s.loops_detected, &s.loops_closed}) f(*v);
   for (double* v : {&s.loop_s, &s.sum_or_fraction}) f(*v);
-  for (size_t* v : {&s.tracking_rejected, &s.landmarks_culled, &s.lidar_on_mask}) f(*v);
+  for (size_t* v : {&s.tracking_rejected, &s.landmarks_culled, &s.lidar_on_mask, &s.keyframes_culled}) f(*v);
 }
 
 void WriteStamped(BinaryWriter* w, const std::optional<std::pair<double, geometry::Rigid3d>>& p) {

@@ -247,8 +247,10 @@ void SlamSystem::InsertKeyframe(mapping::Keyframe frame, FrameRecord* record) {
   stats_.mapping_ms.local_ba += sw.ElapsedMs();
   sw.Reset();
   if (options_.mapping.cull_keyframes) {
-    for (const KeyframeId culled : map_.CullKeyframes(kf, options_.mapping.keyframe_culling)) {
-      if (loop_closer_) loop_closer_->EraseKeyframe(culled);
+    for (const mapping::Map::CulledKeyframe& culled : map_.CullKeyframes(kf, options_.mapping.keyframe_culling)) {
+      if (loop_closer_) loop_closer_->EraseKeyframe(culled.id);
+      RehangFrames(culled, &records_);
+      ++stats_.keyframes_culled;
     }
   }
   stats_.mapping_ms.culling += sw.ElapsedMs();
@@ -402,6 +404,14 @@ void SlamSystem::ProcessFrame(PreparedFrame prepared) {
   stats_.total_ms += times;
   record.times = times;
   records_.push_back(record);
+}
+
+void RehangFrames(const mapping::Map::CulledKeyframe& culled, std::vector<FrameRecord>* records) {
+  for (auto it = records->rbegin(); it != records->rend(); ++it) {
+    if (it->reference != culled.id) continue;
+    it->cam_from_reference = it->cam_from_reference * culled.culled_from_parent;
+    it->reference = culled.parent;
+  }
 }
 
 std::vector<std::pair<double, geometry::Rigid3d>> SlamSystem::Trajectory() const {

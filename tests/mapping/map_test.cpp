@@ -199,7 +199,17 @@ TEST(Map, CullsRedundantKeyframesOnly) {
   testing::Street s = testing::MakeStreet(7, 300, 0.5, rng);
   std::vector<LandmarkId> lm_of_point;
   Map map = testing::MakeLinkedMap(s, 40.0, rng, &lm_of_point);
-  const auto erased = map.CullKeyframes(KeyframeId(6), KeyframeCullingOptions());
+  const Map before = map;
+  const auto culled = map.CullKeyframes(KeyframeId(6), KeyframeCullingOptions());
+  std::vector<KeyframeId> erased;
+  for (const Map::CulledKeyframe& c : culled) {
+    erased.push_back(c.id);
+    // Its pose relative to the parent it had when erased, which was still there.
+    ASSERT_TRUE(before.HasKeyframe(c.parent));
+    const geometry::Rigid3d cam_from_world = c.culled_from_parent * before.keyframe(c.parent).cam_from_world;
+    EXPECT_LT((cam_from_world.translation - before.keyframe(c.id).cam_from_world.translation).norm(), 1e-12);
+    EXPECT_LT(cam_from_world.rotation.angularDistance(before.keyframe(c.id).cam_from_world.rotation), 1e-12);
+  }
   EXPECT_FALSE(erased.empty());
   EXPECT_TRUE(map.HasKeyframe(KeyframeId(0)));
   EXPECT_TRUE(map.HasKeyframe(KeyframeId(6)));

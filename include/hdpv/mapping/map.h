@@ -140,10 +140,20 @@ class Map {
   // Returns how many were erased.
   int CullRecentLandmarks(std::vector<LandmarkId>* recent, KeyframeId current,
                           const LandmarkCullingOptions& options);
+  // A keyframe CullKeyframes erased, and where whatever was expressed
+  // relative to it (a frame's pose) can hang instead: its spanning-tree
+  // parent when erased, and its pose relative to that parent.
+  struct CulledKeyframe {
+    KeyframeId id;
+    KeyframeId parent;
+    geometry::Rigid3d culled_from_parent;  // culled.cam_from_world * parent.cam_from_world^-1
+  };
   // Culls covisible keyframes of `current` whose landmarks are >= ratio
-  // redundant. Never culls `current`, the first keyframe, or keyframes with
-  // loop edges. Returns the erased ids.
-  std::vector<KeyframeId> CullKeyframes(KeyframeId current, const KeyframeCullingOptions& options);
+  // redundant. Never culls `current`, the first keyframe, a keyframe without
+  // a parent (a segment's first), or keyframes with loop edges. Returns the
+  // erased keyframes in the order they were erased (a later one may be an
+  // earlier one's parent).
+  std::vector<CulledKeyframe> CullKeyframes(KeyframeId current, const KeyframeCullingOptions& options);
 
   // Throws ContractError describing the first inconsistency (for tests/debug).
   void CheckConsistency() const;

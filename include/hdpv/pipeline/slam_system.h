@@ -65,8 +65,14 @@ struct SlamStats {
   // refused (moving cars and pedestrians among them, and wrong matches), and
   // new landmarks culled for not being found again where the pose puts them.
   size_t tracking_rejected = 0, landmarks_culled = 0;
+  size_t keyframes_culled = 0;  // redundant keyframes erased (mapping.cull_keyframes)
   size_t lidar_on_mask = 0;  // LiDAR returns dropped on masked pixels (depth.drop_on_mask)
 };
+
+// The frames whose pose is kept relative to a keyframe that was culled now
+// hang from its parent (ORB-SLAM's), with the same pose in the world, so
+// that a later loop correction of the parent still moves them.
+void RehangFrames(const mapping::Map::CulledKeyframe& culled, std::vector<FrameRecord>* records);
 
 class SlamSystem {
  public:
