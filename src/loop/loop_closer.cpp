@@ -28,6 +28,7 @@ std::filesystem::path DefaultVocabularyPath() { return core::DataDir() / "vocab"
 void LoopEssentialGraphOptions::Check() const {
   core::CheckOption(covisibility_min_weight >= 1, "covisibility_min_weight", "must be >= 1");
   core::CheckOption(new_loop_weight > 0, "new_loop_weight", "must be > 0");
+  core::CheckOption(keep_every >= 1, "keep_every", "must be >= 1");
   solver.Check();
 }
 

@@ -22,6 +22,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdint>
+#include <map>
 #include <set>
 #include <tuple>
 #include <unordered_map>
@@ -193,6 +194,29 @@ LoopCorrectionStats CorrectLoop(mapping::Map* map, KeyframeId query, const LoopV
   optim::Sim3PoseGraph graph(options.pose_graph.solver);
   std::unordered_map<KeyframeId, int> vertex;
   std::vector<KeyframeId> free_ids;  // in id order
+  for (const auto& [id, k] : map->keyframes()) {
+    if (free_set.count(id)) free_ids.push_back(id);
+  }
+  // keep_every: which free keyframes are vertices; a dropped one is
+  // represented by the kept one before it (the first free keyframe is kept).
+  std::vector<char> kept(free_ids.size(), 1);
+  std::unordered_map<KeyframeId, KeyframeId> represented_by;
+  if (options.pose_graph.keep_every > 1) {
+    for (size_t t = 0; t < free_ids.size(); ++t) {
+      const KeyframeId id = free_ids[t];
+      kept[t] = t % options.pose_graph.keep_every == 0 || t + 1 == free_ids.size() || connected_set.count(id) ||
+                !map->keyframe(id).loop_edges.empty();
+    }
+    KeyframeId last_kept;
+    for (size_t t = 0; t < free_ids.size(); ++t) {
+      if (kept[t]) last_kept = free_ids[t];
+      else represented_by[free_ids[t]] = last_kept;
+    }
+  }
+  auto rep = [&](KeyframeId id) {
+    const auto it = represented_by.find(id);
+    return it == represented_by.end() ? id : it->second;
+  };
   auto vertex_of = [&](KeyframeId id) {
     auto it = vertex.find(id);
     if (it != vertex.end()) return it->second;
@@ -200,18 +224,31 @@ LoopCorrectionStats CorrectLoop(mapping::Map* map, KeyframeId query, const LoopV
     stats.graph_fixed += fixed ? 1 : 0;
     return vertex[id] = graph.AddVertex(init.at(id), fixed);
   };
-  for (const auto& [id, k] : map->keyframes()) {
-    if (free_set.count(id)) {
-      vertex_of(id);
-      free_ids.push_back(id);
-    }
+  for (size_t t = 0; t < free_ids.size(); ++t) {
+    if (kept[t]) vertex_of(free_ids[t]);
   }
   vertex_of(cand);
-  std::set<std::pair<KeyframeId, KeyframeId>> inserted;
+  std::map<std::pair<KeyframeId, KeyframeId>, size_t> inserted;  // pair -> index in edges
+  std::vector<optim::Sim3PoseGraphEdge> edges;
   auto add_edge = [&](KeyframeId i, KeyframeId j, bool from_init, bool older_first = true) {
-    if (i == j || !map->HasKeyframe(i) || !map->HasKeyframe(j)) return;
+    if (!map->HasKeyframe(i) || !map->HasKeyframe(j)) return;
+    // A dropped keyframe's edge joins its representative, with the
+    // representatives' own relative pose; the edges a pair of
+    // representatives stands for add their information, so that the
+    // coarse chain keeps the stiffness of the edges it replaces.
+    const bool collapsed = rep(i) != i || rep(j) != j;
+    i = rep(i);
+    j = rep(j);
+    if (i == j) return;
     if (!free_set.count(i) && !free_set.count(j)) return;
-    if (!inserted.insert(Ordered(i, j)).second) return;
+    const auto [at, added] = inserted.emplace(Ordered(i, j), edges.size());
+    if (!added) {
+      if (collapsed) {
+        edges[at->second].information +=
+            (from_init ? options.pose_graph.new_loop_weight : 1.0) * optim::Matrix7d::Identity();
+      }
+      return;
+    }
     // A Sim(3) edge's residual is not symmetric under swapping its ends (the
     // translation error is expressed in keyframe i), so the orientation is
     // fixed: covisibility and loop pairs from the older keyframe, spanning-tree
@@ -227,7 +264,7 @@ LoopCorrectionStats CorrectLoop(mapping::Map* map, KeyframeId query, const LoopV
     e.j = vertex_of(j);
     e.i_from_j = measured(i) * measured(j).Inverse();
     if (from_init) e.information *= options.pose_graph.new_loop_weight;
-    graph.AddEdge(e);
+    edges.push_back(e);
   };
   // New loop connections first, so that the old-pose edges below skip them.
   for (KeyframeId n : connected) {
@@ -253,6 +290,7 @@ LoopCorrectionStats CorrectLoop(mapping::Map* map, KeyframeId query, const LoopV
   for (const auto& [id, k] : map->keyframes()) {
     if (k.parent.Valid()) add_edge(id, k.parent, false, false);
   }
+  for (const optim::Sim3PoseGraphEdge& e : edges) graph.AddEdge(e);
   stats.graph_vertices = graph.NumVertices();
   stats.graph_edges = graph.NumEdges();
   const optim::Sim3PoseGraphSummary summary = graph.Solve();
@@ -260,6 +298,29 @@ LoopCorrectionStats CorrectLoop(mapping::Map* map, KeyframeId query, const LoopV
   stats.graph_iterations = summary.iterations;
   stats.graph_initial_cost = summary.initial_cost;
   stats.graph_final_cost = summary.final_cost;
+
+  // The new pose of a free keyframe: its vertex's, or for a dropped one the
+  // world correction (old^-1 new) of the kept keyframes before and after it,
+  // interpolated by its place between them in id order.
+  std::unordered_map<KeyframeId, Sim3d> solved;
+  if (summary.usable) {
+    size_t before_t = 0;
+    for (size_t t = 0; t < free_ids.size(); ++t) {
+      const KeyframeId id = free_ids[t];
+      if (kept[t]) {
+        solved[id] = graph.Vertex(vertex.at(id));
+        before_t = t;
+        continue;
+      }
+      size_t after_t = t + 1;
+      while (!kept[after_t]) ++after_t;  // the last free keyframe is kept
+      const KeyframeId a = free_ids[before_t], b = free_ids[after_t];
+      const Sim3d::Vec7 va = (old_pose.at(a).Inverse() * graph.Vertex(vertex.at(a))).Log();
+      const Sim3d::Vec7 vb = (old_pose.at(b).Inverse() * graph.Vertex(vertex.at(b))).Log();
+      const double f = static_cast<double>(t - before_t) / static_cast<double>(after_t - before_t);
+      solved[id] = old_pose.at(id) * Sim3d::Exp((1.0 - f) * va + f * vb);
+    }
+  }
 
   if (summary.usable) {
     // 6. Landmarks follow their reference keyframe; keyframes become rigid.
@@ -273,11 +334,11 @@ LoopCorrectionStats CorrectLoop(mapping::Map* map, KeyframeId query, const LoopV
       else if (!lm_const.observations.empty()) r = lm_const.observations.front().keyframe;
       else if (map->HasKeyframe(lm_const.created_by)) r = lm_const.created_by;
       if (!r.Valid() || !free_set.count(r)) continue;
-      const Sim3d updated = graph.Vertex(vertex.at(r));
+      const Sim3d& updated = solved.at(r);
       const Sim3d& r_from_world = moved ? init.at(r) : old_pose.at(r);
       map->MutableLandmark(lid).p_in_world = updated.Inverse() * (r_from_world * lm_const.p_in_world);
     }
-    for (KeyframeId id : free_ids) map->MutableKeyframe(id).cam_from_world = ToRigidPose(graph.Vertex(vertex.at(id)));
+    for (KeyframeId id : free_ids) map->MutableKeyframe(id).cam_from_world = ToRigidPose(solved.at(id));
   }
   stats.pose_graph_s = Seconds(tg);
   stats.correction_m =

@@ -356,7 +356,8 @@ TEST(LoopCloser, VerifiesFromThePoseEstimate) {
 
 // Timing on a large ring: HDPV_LOOP_RING_KEYFRAMES=1000 (skipped otherwise);
 // HDPV_LOOP_RING_PLAIN=1 turns off the bound and the spread start (ORB-SLAM's
-// essential graph over every keyframe, from the propagated correction).
+// essential graph over every keyframe, from the propagated correction);
+// HDPV_LOOP_RING_KEEP_EVERY=N sets pose_graph.keep_every.
 TEST(LoopCloser, LargeRingTiming) {
   const char* env = std::getenv("HDPV_LOOP_RING_KEYFRAMES");
   if (env == nullptr) GTEST_SKIP() << "set HDPV_LOOP_RING_KEYFRAMES";
@@ -369,6 +370,7 @@ TEST(LoopCloser, LargeRingTiming) {
     o.pose_graph.bound_to_loop = false;
     o.pose_graph.distribute_correction = false;
   }
+  if (const char* keep = std::getenv("HDPV_LOOP_RING_KEEP_EVERY")) o.pose_graph.keep_every = std::atoi(keep);
   LoopCloser closer(o, 7, TrainOn(ring));
   mapping::Map map;
   std::vector<KeyframeId> ids;
@@ -400,7 +402,7 @@ struct BoundedCase {
   LoopCorrectionStats stats;
 };
 BoundedCase CorrectPartOfRing(const Ring& ring, RingMapper* mapper, int candidate_index, bool bounded,
-                              bool distribute) {
+                              bool distribute, int keep_every = 1) {
   BoundedCase c;
   for (int k = 0; k < ring.num_keyframes; ++k) c.ids.push_back(mapper->Add(&c.before, k));
   c.loop.accepted = true;
@@ -411,6 +413,7 @@ BoundedCase CorrectPartOfRing(const Ring& ring, RingMapper* mapper, int candidat
   o.loop_ba = false;
   o.pose_graph.bound_to_loop = bounded;
   o.pose_graph.distribute_correction = distribute;
+  o.pose_graph.keep_every = keep_every;
   c.after = c.before;
   c.stats = CorrectLoop(&c.after, c.ids.back(), c.loop, o);
   return c;
@@ -451,6 +454,55 @@ TEST(LoopCloser, BoundedCorrectionLeavesOlderKeyframesAlone) {
   }
   EXPECT_GT(older_moved_full, 1e-4) << "the unbounded solve must move older keyframes, else the test proves nothing";
   EXPECT_LT(loop_disagreement, 0.1);
+}
+
+// keep_every: under a third of the vertices and an eighth of the edges; the
+// loop is still corrected, and every keyframe, kept or interpolated, lands
+// near the full graph's solution. Not on it: edges that span more keyframes
+// trade rotation against translation differently, and on this ring the
+// coarse graph ends further from the truth (max 3.57 m against 2.71 m, from
+// 6.33 m; docs/loop_closing.md "Cost").
+TEST(LoopCloser, CoarseGraphFollowsTheFullOne) {
+  const int cand = 20;
+  std::mt19937 rng_a(5), rng_b(5);
+  const Ring ring = MakeRing(200, rng_a);
+  std::mt19937 map_rng_a(9), map_rng_b(9);
+  RingMapper mapper_a(ring, Identity(ring), &map_rng_a), mapper_b(ring, Identity(ring), &map_rng_b);
+  const BoundedCase coarse = CorrectPartOfRing(ring, &mapper_a, cand, false, true, 4);
+  const BoundedCase full = CorrectPartOfRing(ring, &mapper_b, cand, false, true);
+  ASSERT_TRUE(coarse.stats.graph_usable);
+  ASSERT_TRUE(full.stats.graph_usable);
+  EXPECT_EQ(full.stats.graph_vertices, ring.num_keyframes);
+  EXPECT_LT(coarse.stats.graph_vertices, ring.num_keyframes / 3);
+  EXPECT_LT(coarse.stats.graph_edges, full.stats.graph_edges / 7);
+  double moved = 0, disagreement = 0, step = 0, step_full = 0;
+  Eigen::Vector3d previous_offset = Eigen::Vector3d::Zero(), previous_full = Eigen::Vector3d::Zero();
+  for (int k = 0; k < ring.num_keyframes; ++k) {
+    const Eigen::Vector3d c = coarse.after.keyframe(coarse.ids[k]).CentreInWorld();
+    const Eigen::Vector3d f = full.after.keyframe(full.ids[k]).CentreInWorld();
+    const Eigen::Vector3d old = full.before.keyframe(full.ids[k]).CentreInWorld();
+    moved = std::max(moved, (f - old).norm());
+    disagreement = std::max(disagreement, (c - f).norm());
+    // Interpolated keyframes follow their kept neighbours smoothly: the
+    // correction changes little from one keyframe to the next.
+    const Eigen::Vector3d offset = c - coarse.before.keyframe(coarse.ids[k]).CentreInWorld();
+    if (k > 0) step = std::max(step, (offset - previous_offset).norm());
+    if (k > 0) step_full = std::max(step_full, (f - old - previous_full).norm());
+    previous_offset = offset;
+    previous_full = f - old;
+  }
+  const double before = MaxCentreError(full.before, ring, full.ids);
+  const double after_full = MaxCentreError(full.after, ring, full.ids);
+  const double after_coarse = MaxCentreError(coarse.after, ring, coarse.ids);
+  std::printf("coarse graph: %d of %d vertices, %d of %d edges; the full graph moved keyframes up to %.3f m, the "
+              "coarse one lands within %.3f m of it; max error to the truth %.3f m before, %.3f full, %.3f coarse; "
+              "largest change of the correction between neighbours %.4f m (full graph %.4f m)\n",
+              coarse.stats.graph_vertices, full.stats.graph_vertices, coarse.stats.graph_edges,
+              full.stats.graph_edges, moved, disagreement, before, after_full, after_coarse, step, step_full);
+  EXPECT_GT(moved, 1.0) << "the loop must correct metres, else the test proves nothing";
+  EXPECT_LT(disagreement, 0.25 * moved);
+  EXPECT_LT(after_coarse, 0.6 * before);
+  EXPECT_LT(step, 2 * step_full);
 }
 
 // Every landmark moves with its reference keyframe: seen from it, its

@@ -54,6 +54,12 @@ struct LoopEssentialGraphOptions {
   // cost accuracy (ATE 1.016 -> 1.149 m, RTE 0.419 -> 0.480 %,
   // docs/loop_closing.md "Cost"); ORB-SLAM solves over every keyframe.
   bool bound_to_loop = false;
+  // A coarser graph: of the free keyframes (in id order) only every
+  // keep_every-th is a vertex, besides the query's connected ones, those with
+  // loop edges and the last; each dropped keyframe's edges go to the kept one
+  // before it, and after the solve it takes the correction interpolated
+  // between the kept ones around it. 1: every keyframe (ORB-SLAM's graph).
+  int keep_every = 1;
   optim::Sim3PoseGraphOptions solver;
 
   template <class V>
@@ -66,6 +72,8 @@ struct LoopEssentialGraphOptions {
             "start from the correction spread along the path since the candidate");
     v.Field("bound_to_loop", bound_to_loop,
             "optimise only keyframes made since the candidate (neighbours fixed)");
+    v.Field("keep_every", keep_every,
+            "every n-th free keyframe is a vertex, the others follow by interpolation (1: all)");
     v.Section("solver", solver);
   }
   void Check() const;
