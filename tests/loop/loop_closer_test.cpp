@@ -419,18 +419,30 @@ BoundedCase CorrectPartOfRing(const Ring& ring, RingMapper* mapper, int candidat
   return c;
 }
 
+// The same ring mapped twice (same seeds) and the same loop corrected with two
+// sets of options, to compare them.
+struct CorrectionOptions {
+  bool bounded = false, distribute = true;
+  int keep_every = 1;
+};
+std::pair<BoundedCase, BoundedCase> CorrectRingTwice(const Ring& ring, int candidate_index, CorrectionOptions a,
+                                                     CorrectionOptions b) {
+  std::mt19937 map_rng_a(9), map_rng_b(9);
+  RingMapper mapper_a(ring, Identity(ring), &map_rng_a), mapper_b(ring, Identity(ring), &map_rng_b);
+  BoundedCase first = CorrectPartOfRing(ring, &mapper_a, candidate_index, a.bounded, a.distribute, a.keep_every);
+  BoundedCase second = CorrectPartOfRing(ring, &mapper_b, candidate_index, b.bounded, b.distribute, b.keep_every);
+  return {std::move(first), std::move(second)};
+}
+
 // The bound: keyframes older than the candidate keep their poses to the bit,
 // those an edge reaches are fixed vertices, and the loop's own keyframes end
 // up where the unbounded solve puts them. (One loop edge and no fusion: the
 // correction itself is ClosesDriftedRingAndFusesLandmarks' subject.)
 TEST(LoopCloser, BoundedCorrectionLeavesOlderKeyframesAlone) {
   const int cand = 30;
-  std::mt19937 rng_a(5), rng_b(5);
-  const Ring ring = MakeRing(60, rng_a);
-  std::mt19937 map_rng_a(9), map_rng_b(9);
-  RingMapper mapper_a(ring, Identity(ring), &map_rng_a), mapper_b(ring, Identity(ring), &map_rng_b);
-  const BoundedCase bounded = CorrectPartOfRing(ring, &mapper_a, cand, true, true);
-  const BoundedCase full = CorrectPartOfRing(ring, &mapper_b, cand, false, true);
+  std::mt19937 rng(5);
+  const Ring ring = MakeRing(60, rng);
+  const auto [bounded, full] = CorrectRingTwice(ring, cand, {true, true, 1}, {false, true, 1});
   ASSERT_TRUE(bounded.stats.graph_usable);
   ASSERT_TRUE(full.stats.graph_usable);
   const int since = ring.num_keyframes - 1 - cand;
@@ -463,13 +475,9 @@ TEST(LoopCloser, BoundedCorrectionLeavesOlderKeyframesAlone) {
 // coarse graph ends further from the truth (max 3.57 m against 2.71 m, from
 // 6.33 m; docs/loop_closing.md "Cost").
 TEST(LoopCloser, CoarseGraphFollowsTheFullOne) {
-  const int cand = 20;
-  std::mt19937 rng_a(5), rng_b(5);
-  const Ring ring = MakeRing(200, rng_a);
-  std::mt19937 map_rng_a(9), map_rng_b(9);
-  RingMapper mapper_a(ring, Identity(ring), &map_rng_a), mapper_b(ring, Identity(ring), &map_rng_b);
-  const BoundedCase coarse = CorrectPartOfRing(ring, &mapper_a, cand, false, true, 4);
-  const BoundedCase full = CorrectPartOfRing(ring, &mapper_b, cand, false, true);
+  std::mt19937 rng(5);
+  const Ring ring = MakeRing(200, rng);
+  const auto [coarse, full] = CorrectRingTwice(ring, 20, {false, true, 4}, {false, true, 1});
   ASSERT_TRUE(coarse.stats.graph_usable);
   ASSERT_TRUE(full.stats.graph_usable);
   EXPECT_EQ(full.stats.graph_vertices, ring.num_keyframes);
@@ -540,11 +548,9 @@ TEST(LoopCloser, CorrectedLandmarksKeepTheirBearingInTheirKeyframe) {
 // grows as one rigid motion, the spread's own model, so how much closer is
 // the best case; the same minimum is the point.)
 TEST(LoopCloser, DistributedStartBeginsCloserToTheMinimum) {
-  std::mt19937 rng_a(5), rng_b(5), map_rng_a(9), map_rng_b(9);
-  const Ring ring = MakeRing(60, rng_a);
-  RingMapper mapper_a(ring, Identity(ring), &map_rng_a), mapper_b(ring, Identity(ring), &map_rng_b);
-  const BoundedCase spread = CorrectPartOfRing(ring, &mapper_a, 10, true, true);
-  const BoundedCase plain = CorrectPartOfRing(ring, &mapper_b, 10, true, false);
+  std::mt19937 rng(5);
+  const Ring ring = MakeRing(60, rng);
+  const auto [spread, plain] = CorrectRingTwice(ring, 10, {true, true, 1}, {true, false, 1});
   ASSERT_TRUE(spread.stats.graph_usable);
   ASSERT_TRUE(plain.stats.graph_usable);
   std::printf("initial cost %.4g (spread) vs %.4g (plain); final %.4g vs %.4g; %d vs %d iterations\n",
