@@ -59,7 +59,10 @@ struct LoopEssentialGraphOptions {
   // loop edges and the last; each dropped keyframe's edges go to the kept one
   // before it, and after the solve it takes the correction interpolated
   // between the kept ones around it. 1: every keyframe (ORB-SLAM's graph).
-  int keep_every = 1;
+  // 4: a 5000-keyframe loop in 0.43 s instead of 2.9 s, with the same
+  // accuracy on the sample, yuto21 (six start frames) and seqB 7 km; on a
+  // synthetic ring it ends further from the truth (docs/loop_closing.md "Cost").
+  int keep_every = 4;
   optim::Sim3PoseGraphOptions solver;
 
   template <class V>
