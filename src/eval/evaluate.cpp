@@ -31,8 +31,8 @@ void EvalOptions::Check() const {
   } catch (const InputError&) {
     throw core::OptionError("align", "must be none, se3 or sim3, got '" + align + "'");
   }
-  association.Check();
-  kitti.Check();
+  core::CheckSection("association", association);
+  core::CheckSection("kitti", kitti);
   core::CheckSection("loops", loops);
 }
 

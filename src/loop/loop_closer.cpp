@@ -29,7 +29,7 @@ void LoopEssentialGraphOptions::Check() const {
   core::CheckOption(covisibility_min_weight >= 1, "covisibility_min_weight", "must be >= 1");
   core::CheckOption(new_loop_weight > 0, "new_loop_weight", "must be > 0");
   core::CheckOption(keep_every >= 1, "keep_every", "must be >= 1");
-  solver.Check();
+  core::CheckSection("solver", solver);
 }
 
 LoopClosingOptions::LoopClosingOptions() {
@@ -67,12 +67,12 @@ void LoopClosingOptions::Check() const {
   core::CheckOption(spatial_radius_m >= 0, "spatial_radius_m", "must be >= 0");
   core::CheckOption(spatial_radius_fraction >= 0, "spatial_radius_fraction", "must be >= 0");
   core::CheckOption(prior_radius_scale >= 1, "prior_radius_scale", "must be >= 1");
-  database.Check();
-  consistency.Check();
+  core::CheckSection("database", database);
+  core::CheckSection("consistency", consistency);
   core::CheckOption(max_hamming > 0 && max_hamming <= 256, "max_hamming", "must be in (0, 256]");
   core::CheckOption(ratio > 0 && ratio <= 1, "ratio", "must be in (0, 1]");
   core::CheckOption(min_matches >= 3, "min_matches", "must be >= 3");
-  ransac.Check();
+  core::CheckSection("ransac", ransac);
   core::CheckOption(max_rotation_deg >= 0 && max_rotation_deg <= 180, "max_rotation_deg",
                     "must be in [0, 180]");
   core::CheckOption(projection_radius_px > 0, "projection_radius_px", "must be > 0");
@@ -87,8 +87,8 @@ void LoopClosingOptions::Check() const {
   core::CheckOption(max_correction_fraction >= 0, "max_correction_fraction", "must be >= 0");
   core::CheckOption(max_correction_deg >= 0, "max_correction_deg", "must be >= 0");
   core::CheckOption(max_correction_deg_per_km >= 0, "max_correction_deg_per_km", "must be >= 0");
-  pose_graph.Check();
-  ba.Check();
+  core::CheckSection("pose_graph", pose_graph);
+  core::CheckSection("ba", ba);
   core::CheckOption(max_time_s >= 0, "max_time_s", "must be >= 0");
 }
 

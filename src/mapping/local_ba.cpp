@@ -11,7 +11,7 @@ void LocalBAOptions::Check() const {
   core::CheckOption(min_shared >= 1, "min_shared", "must be >= 1");
   core::CheckOption(max_fixed_keyframes >= 0, "max_fixed_keyframes", "must be >= 0");
   core::CheckOption(max_landmark_range_m >= 0, "max_landmark_range_m", "must be >= 0");
-  solver.Check();
+  core::CheckSection("solver", solver);
 }
 
 LocalBAStats RunLocalBundleAdjustment(Map& map, KeyframeId kf_id, const LocalBAOptions& options) {

@@ -17,7 +17,7 @@ void PointCreationOptions::Check() const {
   core::CheckOption(ratio > 0 && ratio <= 1, "ratio", "must be in (0, 1]");
   core::CheckOption(max_epipolar_sigmas > 0, "max_epipolar_sigmas", "must be > 0");
   core::CheckOption(min_baseline_m >= 0, "min_baseline_m", "must be >= 0");
-  triangulation.Check();
+  core::CheckSection("triangulation", triangulation);
 }
 
 double EpipolarPlaneSine(const geometry::Rigid3d& cam2_from_cam1, const Eigen::Vector3d& b1,
