@@ -299,30 +299,31 @@ LoopCorrectionStats CorrectLoop(mapping::Map* map, KeyframeId query, const LoopV
   stats.graph_initial_cost = summary.initial_cost;
   stats.graph_final_cost = summary.final_cost;
 
-  // The new pose of a free keyframe: its vertex's, or for a dropped one the
-  // world correction (old^-1 new) of the kept keyframes before and after it,
-  // interpolated by its place between them in id order.
-  std::unordered_map<KeyframeId, Sim3d> solved;
   if (summary.usable) {
-    size_t before_t = 0;
+    // The new pose of a free keyframe: its vertex's, or for a dropped one the
+    // world correction (old^-1 new) of the kept keyframes before and after
+    // it, interpolated by its place between them in id order.
+    std::unordered_map<KeyframeId, Sim3d> solved;
+    std::vector<Sim3d::Vec7> correction_log(free_ids.size());  // filled at kept indices
     for (size_t t = 0; t < free_ids.size(); ++t) {
+      if (!kept[t]) continue;
       const KeyframeId id = free_ids[t];
+      solved[id] = graph.Vertex(vertex.at(id));
+      if (!represented_by.empty()) correction_log[t] = (old_pose.at(id).Inverse() * solved[id]).Log();
+    }
+    size_t before_t = 0, after_t = 0;
+    for (size_t t = 0; t < free_ids.size(); ++t) {
       if (kept[t]) {
-        solved[id] = graph.Vertex(vertex.at(id));
         before_t = t;
         continue;
       }
-      size_t after_t = t + 1;
+      after_t = std::max(after_t, t + 1);
       while (!kept[after_t]) ++after_t;  // the last free keyframe is kept
-      const KeyframeId a = free_ids[before_t], b = free_ids[after_t];
-      const Sim3d::Vec7 va = (old_pose.at(a).Inverse() * graph.Vertex(vertex.at(a))).Log();
-      const Sim3d::Vec7 vb = (old_pose.at(b).Inverse() * graph.Vertex(vertex.at(b))).Log();
       const double f = static_cast<double>(t - before_t) / static_cast<double>(after_t - before_t);
-      solved[id] = old_pose.at(id) * Sim3d::Exp((1.0 - f) * va + f * vb);
+      solved[free_ids[t]] =
+          old_pose.at(free_ids[t]) * Sim3d::Exp((1.0 - f) * correction_log[before_t] + f * correction_log[after_t]);
     }
-  }
 
-  if (summary.usable) {
     // 6. Landmarks follow their reference keyframe; keyframes become rigid.
     for (const auto& [lid, lm_const] : map->landmarks()) {
       // Step 2 moved the connected keyframes' landmarks with their init pose;
