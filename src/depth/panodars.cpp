@@ -197,11 +197,7 @@ void PanoDarsOptions::Check() const {
   core::CheckOption(holdout_every >= 2, "holdout_every", "must be >= 2");
   core::CheckOption(pso_max_sites >= 3, "pso_max_sites", "must be >= 3");
   core::CheckOption(pso_max_holdout >= 1, "pso_max_holdout", "must be >= 1");
-  try {
-    pso.Check();
-  } catch (const core::OptionError& e) {
-    throw core::OptionError("pso." + e.key(), e.reason());
-  }
+  core::CheckSection("pso", pso);
 }
 
 cv::Mat CorrectWithDelaunay(const cv::Mat& network_range, const SparseDepth& sparse,

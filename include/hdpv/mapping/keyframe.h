@@ -21,7 +21,7 @@ struct Keyframe {
   geometry::EquirectCamera camera;  // resolution: bearing sigma = pi / H * scale^octave
 
   // Per feature i (all of the same length):
-  // Pyramid level (ORB octave). The keypoint itself is not kept: uv holds
+  // Pyramid level (ORB octave). The keypoint itself is not kept: Uv() gives
   // its position, and a cv::KeyPoint cost 28 bytes per feature (about 56 KB
   // per keyframe at 2000 features) for the one byte read.
   std::vector<std::int8_t> octaves;
