@@ -188,13 +188,16 @@ LoopVerification CheckByProjection(const mapping::Map& map, KeyframeId query, Ke
   }
   const double path_m = PathLength(map, candidate, query);
   const double moved = (probe.CentreInWorld() - q.CentreInWorld()).norm();
-  const double allowed = options.max_correction_m + options.max_correction_fraction * path_m;
+  const bool merge = v.merge_at.Valid();
+  const double allowed = options.max_correction_m + options.max_correction_fraction * path_m +
+                         (merge ? options.merge_max_correction_m : 0.0);
   if (moved > allowed) {
     v.reason = "implausible correction: " + std::to_string(moved) + " m > " + std::to_string(allowed) + " m";
     return v;
   }
   v.correction_deg = geometry::RotationDistanceDeg(q.cam_from_world, probe.cam_from_world);
-  const double allowed_deg = options.max_correction_deg + options.max_correction_deg_per_km * path_m / 1000.0;
+  const double allowed_deg = options.max_correction_deg + options.max_correction_deg_per_km * path_m / 1000.0 +
+                             (merge ? options.merge_max_correction_deg : 0.0);
   if (v.correction_deg > allowed_deg) {
     v.reason = "implausible correction: " + std::to_string(v.correction_deg) + " deg > " +
                std::to_string(allowed_deg) + " deg";
@@ -225,10 +228,29 @@ LoopCloser::LoopCloser(const LoopClosingOptions& options, std::uint64_t seed, Vo
   HDPV_CHECK(!options_.enabled || !vocabulary_.Empty(), "loop closing needs a vocabulary");
 }
 
+void LoopCloser::StartSegment(KeyframeId first) {
+  HDPV_CHECK(segment_starts_.empty() || segment_starts_.back().first < first,
+             "segments start in keyframe order");
+  segment_starts_.emplace_back(first, false);
+}
+
 void LoopCloser::EraseKeyframe(KeyframeId kf) {
   database_.Erase(kf);
   indexed_.erase(kf);
   recent_.erase(std::remove(recent_.begin(), recent_.end(), kf), recent_.end());
+}
+
+std::vector<KeyframeId> LoopCloser::PlaceCandidates(const cv::Mat& descriptors, int max_results) const {
+  std::vector<KeyframeId> out;
+  if (vocabulary_.Empty() || descriptors.empty() || max_results <= 0) return out;
+  BowVector bow;
+  FeatureVector unused;
+  vocabulary_.Transform(DescriptorsFromMat(descriptors), &bow, &unused, options_.direct_index_levels_up);
+  for (const LoopCandidate& c : database_.Query(bow, {})) {
+    if (static_cast<int>(out.size()) >= max_results) break;
+    out.push_back(c.keyframe);
+  }
+  return out;
 }
 
 const LoopCloser::Indexed& LoopCloser::Index(const mapping::Map& map, KeyframeId kf) {
@@ -314,9 +336,10 @@ std::vector<std::pair<KeyframeId, bool>> LoopCloser::DetectCandidates(const mapp
 LoopVerification VerifyLoopCandidate(const mapping::Map& map, const Vocabulary& vocabulary, KeyframeId query,
                                      const FeatureVector& query_features, KeyframeId candidate,
                                      const LoopClosingOptions& options, std::uint64_t seed,
-                                     bool from_pose_prior) {
+                                     bool from_pose_prior, KeyframeId merge_at) {
   LoopVerification v;
   v.candidate = candidate;
+  v.merge_at = merge_at;
   const mapping::Keyframe& q = map.keyframe(query);
   const mapping::Keyframe& c = map.keyframe(candidate);
 
@@ -486,8 +509,14 @@ LoopResult LoopCloser::Process(mapping::Map* map, KeyframeId kf) {
     }
     ++(spatial ? verified_spatial : verified);
     result.detected = true;
-    const LoopVerification v =
-        VerifyLoopCandidate(*map, vocabulary_, kf, indexed_.at(kf).features, c, options_, seed_, spatial);
+    // The latest segment start between the candidate and the query that no
+    // loop has joined: this loop would merge the two segments.
+    KeyframeId merge_at;
+    for (const auto& [first, merged] : segment_starts_) {
+      if (!merged && c < first && !(kf < first)) merge_at = first;
+    }
+    const LoopVerification v = VerifyLoopCandidate(*map, vocabulary_, kf, indexed_.at(kf).features, c, options_,
+                                                   seed_, spatial, merge_at);
     if (!v.accepted && result.candidate.Valid() &&
         std::make_pair(v.pose_inliers, v.num_inliers) < std::make_pair(result.pose_inliers, result.inliers)) {
       continue;
@@ -518,6 +547,11 @@ LoopResult LoopCloser::Process(mapping::Map* map, KeyframeId kf) {
     result.ba_s = s.ba_s;
     result.closed = true;
     result.reason.clear();
+    if (v.merge_at.Valid()) {
+      for (auto& [first, merged] : segment_starts_) merged = merged || first == v.merge_at;
+      ++segments_merged_;
+      result.merged = true;
+    }
     consistency_.Reset();
     since_last_loop_ = 0;
     break;

@@ -119,7 +119,14 @@ LoopCorrectionStats CorrectLoop(mapping::Map* map, KeyframeId query, const LoopV
   for (auto it = map->keyframes().upper_bound(cand); it != map->keyframes().end(); ++it) {
     since.push_back(it->first);
   }
-  if (options.pose_graph.distribute_correction && !since.empty()) {
+  if (loop.merge_at.Valid()) {
+    // A merge: the query's segment is off by its start's guess, not by drift
+    // along the path, so it starts whole at the correction and the
+    // candidate's segment where it is.
+    for (const KeyframeId k : since) {
+      if (!connected_set.count(k) && !(k < loop.merge_at)) init[k] = old_pose.at(k) * correction;
+    }
+  } else if (options.pose_graph.distribute_correction && !since.empty()) {
     std::vector<double> path(since.size(), 0.0);
     Eigen::Vector3d prev = map->keyframe(cand).CentreInWorld();
     for (size_t k = 0; k < since.size(); ++k) {
@@ -204,8 +211,12 @@ LoopCorrectionStats CorrectLoop(mapping::Map* map, KeyframeId query, const LoopV
   if (options.pose_graph.keep_every > 1) {
     for (size_t t = 0; t < free_ids.size(); ++t) {
       const KeyframeId id = free_ids[t];
+      // The merged segment's first keyframe and the one before it stay
+      // vertices, so that no dropped keyframe is represented by, or blended
+      // with, a keyframe on the other side of the break.
+      const bool segment_edge = id == loop.merge_at || (t + 1 < free_ids.size() && free_ids[t + 1] == loop.merge_at);
       kept[t] = t % options.pose_graph.keep_every == 0 || t + 1 == free_ids.size() || connected_set.count(id) ||
-                !map->keyframe(id).loop_edges.empty();
+                !map->keyframe(id).loop_edges.empty() || segment_edge;
     }
     KeyframeId last_kept;
     for (size_t t = 0; t < free_ids.size(); ++t) {
@@ -288,6 +299,10 @@ LoopCorrectionStats CorrectLoop(mapping::Map* map, KeyframeId query, const LoopV
     }
   }
   for (const auto& [id, k] : map->keyframes()) {
+    // A segment's first keyframe hangs from the keyframe before the break
+    // (Map::AddKeyframe) at the motion model's guess: the merge replaces
+    // that guess, so its edge is left out.
+    if (id == loop.merge_at && k.parent < id) continue;
     if (k.parent.Valid()) add_edge(id, k.parent, false, false);
   }
   for (const optim::Sim3PoseGraphEdge& e : edges) graph.AddEdge(e);

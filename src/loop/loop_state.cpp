@@ -112,6 +112,15 @@ void LoopCloser::SaveState(core::BinaryWriter* w) const {
   w->Pod(loops_detected_);
   w->Pod(loops_closed_);
   w->Pod(total_time_s_);
+  std::vector<KeyframeId> starts;
+  std::vector<std::uint8_t> merged;
+  for (const auto& [first, m] : segment_starts_) {
+    starts.push_back(first);
+    merged.push_back(m ? 1 : 0);
+  }
+  mapping::WriteIds(w, starts);
+  w->PodVector(merged);
+  w->Pod(segments_merged_);
 }
 
 void LoopCloser::LoadState(core::BinaryReader* r) {
@@ -137,6 +146,12 @@ void LoopCloser::LoadState(core::BinaryReader* r) {
   loops_detected_ = r->Pod<int>();
   loops_closed_ = r->Pod<int>();
   total_time_s_ = r->Pod<double>();
+  const std::vector<KeyframeId> starts = mapping::ReadIds<KeyframeId>(r);
+  const std::vector<std::uint8_t> merged = r->PodVector<std::uint8_t>();
+  if (merged.size() != starts.size()) r->Fail("corrupt: segment starts and merged flags differ in count");
+  segment_starts_.clear();
+  for (size_t k = 0; k < starts.size(); ++k) segment_starts_.emplace_back(starts[k], merged[k] != 0);
+  segments_merged_ = r->Pod<int>();
 }
 
 }  // namespace hdpv::loop

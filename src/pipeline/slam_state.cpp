@@ -93,6 +93,7 @@ void WriteLoopResult(BinaryWriter* w, const loop::LoopResult& l) {
   w->Bool(l.graph_usable);
   for (const double v : {l.graph_final_cost, l.correction_m, l.correction_deg, l.time_s, l.pose_graph_s, l.ba_s})
     w->Pod(v);
+  w->Bool(l.merged);
   w->String(l.reason);
 }
 loop::LoopResult ReadLoopResult(BinaryReader* r) {
@@ -116,6 +117,7 @@ loop::LoopResult ReadLoopResult(BinaryReader* r) {
   l.graph_usable = r->Bool();
   for (double* v : {&l.graph_final_cost, &l.correction_m, &l.correction_deg, &l.time_s, &l.pose_graph_s, &l.ba_s})
     *v = r->Pod<double>();
+  l.merged = r->Bool();
   l.reason = r->String();
   return l;
 }
@@ -145,7 +147,7 @@ FrameSnapshot ReadSnapshot(BinaryReader* r) {
 
 // SlamStats is counters and times only, each listed here; the size check
 // stops a field added to it without a line here.
-static_assert(sizeof(SlamStats) == 6 * 8 + 6 * 8 + 7 * 8 + 7 * 8 + 3 * 8 + 2 * 4 + 2 * 8 + 4 * 8,
+static_assert(sizeof(SlamStats) == 6 * 8 + 6 * 8 + 7 * 8 + 7 * 8 + 3 * 8 + 2 * 4 + 2 * 8 + 4 * 8 + 3 * 8,
               "a field was added to SlamStats: add it to VisitStats");
 template <class S, class F>
 void VisitStats(S& s, F&& f) {
@@ -163,7 +165,9 @@ void VisitStats(S& s, F&& f) {
   for (size_t* v : {&s.ba_runs, &s.up_measured, &s.up_refused}) f(*v);
   for (int* v : {&s.loops_detected, &s.loops_closed}) f(*v);
   for (double* v : {&s.loop_s, &s.sum_or_fraction}) f(*v);
-  for (size_t* v : {&s.tracking_rejected, &s.landmarks_culled, &s.lidar_on_mask, &s.keyframes_culled}) f(*v);
+  for (size_t* v : {&s.tracking_rejected, &s.landmarks_culled, &s.lidar_on_mask, &s.keyframes_culled,
+                    &s.relocalisation_attempts, &s.frames_relocalised, &s.segments_merged})
+    f(*v);
 }
 
 void WriteStamped(BinaryWriter* w, const std::optional<std::pair<double, geometry::Rigid3d>>& p) {
@@ -200,6 +204,7 @@ void SlamSystem::SaveState(BinaryWriter* w) const {
   VisitStats(stats, [&](auto& v) { w->Pod(v); });
   WriteId(w, reference_);
   w->Pod(frames_since_keyframe_);
+  w->Pod(lost_in_a_row_);
   w->Matrix(up_sum_);
   w->Pod(up_count_);
   w->Bool(initialised_);
@@ -229,6 +234,7 @@ void SlamSystem::LoadState(BinaryReader* r) {
   VisitStats(stats_, [&](auto& v) { v = r->Pod<std::decay_t<decltype(v)>>(); });
   reference_ = ReadId<KeyframeId>(r);
   frames_since_keyframe_ = r->Pod<int>();
+  lost_in_a_row_ = r->Pod<int>();
   up_sum_ = r->Matrix<Eigen::Vector3d>();
   up_count_ = r->Pod<int>();
   initialised_ = r->Bool();

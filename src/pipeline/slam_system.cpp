@@ -210,6 +210,7 @@ bool SlamSystem::Initialise(mapping::Keyframe frame, const cv::Mat& image, Frame
   reference_ = kf;
   frames_since_keyframe_ = 0;
   initialised_ = true;
+  if (stats_.segments > 0 && loop_closer_) loop_closer_->StartSegment(kf);
   ++stats_.segments;
   record->state = FrameState::kInitialised;
   record->keyframe = true;
@@ -270,6 +271,7 @@ void SlamSystem::CloseLoops(KeyframeId kf, FrameRecord* record, StageTimes* time
   stats_.loops_detected = loop_closer_->loops_detected();
   stats_.loops_closed = loop_closer_->loops_closed();
   stats_.loop_s = loop_closer_->total_time_s();
+  stats_.segments_merged = static_cast<size_t>(loop_closer_->segments_merged());
   if (r.detected) {
     LoopRecord rec;
     rec.query_frame = static_cast<int>(map_.keyframe(kf).frame.value);
@@ -282,10 +284,10 @@ void SlamSystem::CloseLoops(KeyframeId kf, FrameRecord* record, StageTimes* time
         "frame {}: loop {} keyframe {} -> {} (score {:.3f}, {} 3D inliers, {} pose inliers ({} above the "
         "road), "
         "scale {:.4f}, "
-        "moved {:.2f} m, turned {:.2f} deg){}{}",
+        "moved {:.2f} m, turned {:.2f} deg){}{}{}",
         record->id.value, r.closed ? "closed" : "rejected", r.query.value, r.candidate.value, r.bow_score,
         r.inliers, r.pose_inliers, r.structure_inliers, r.scale, r.correction_m, r.correction_deg,
-        r.reason.empty() ? "" : ": ", r.reason);
+        r.merged ? ", merging map segments" : "", r.reason.empty() ? "" : ": ", r.reason);
   }
   if (!r.closed) return;
   // The keyframe moved: move the motion model with it, so the next
@@ -297,6 +299,41 @@ void SlamSystem::CloseLoops(KeyframeId kf, FrameRecord* record, StageTimes* time
   const geometry::Rigid3d world_old_from_new = before.Inverse() * after;
   record->cam_from_world = after;
   if (last_) last_->second = last_->second * world_old_from_new;
+}
+
+std::optional<tracking::TrackResult> SlamSystem::Relocalise(FrameId id, mapping::Keyframe* frame) {
+  const tracking::RelocalisationOptions& o = options_.tracking.relocalisation;
+  std::vector<KeyframeId> candidates;
+  auto add = [&](KeyframeId kf) {
+    if (kf.Valid() && std::find(candidates.begin(), candidates.end(), kf) == candidates.end())
+      candidates.push_back(kf);
+  };
+  add(reference_);
+  if (map_.FindKeyframe(reference_)) {
+    for (const KeyframeId kf : map_.GetLocalWindow(reference_, o.covisible_candidates + 1).keyframes) add(kf);
+  }
+  if (loop_closer_) {
+    for (const KeyframeId kf : loop_closer_->PlaceCandidates(frame->descriptors, o.place_candidates)) add(kf);
+  }
+  ++stats_.relocalisation_attempts;
+  // The run's seed and the frame: the same run draws the same samples.
+  const std::uint64_t seed = (static_cast<std::uint64_t>(options_.seed) << 32) ^ id.value;
+  const Eigen::Vector3d guess_centre = frame->CentreInWorld();
+  const tracking::RelocalisationResult r =
+      tracking::Relocalise(&map_, candidates, tracker_, o, seed, frames_since_keyframe_, frame);
+  if (!r.ok) {
+    HDPV_LOG_INFO("frame {}: relocalisation failed: {} candidate keyframes, last {} matches ({} RANSAC inliers)",
+                  id.value, r.candidates_tried, r.matches, r.ransac_inliers);
+    return std::nullopt;
+  }
+  ++stats_.frames_relocalised;
+  const mapping::Keyframe& kf = map_.keyframe(r.keyframe);
+  HDPV_LOG_INFO("frame {}: relocalised against keyframe {} (frame {}): {} matches, {} RANSAC inliers, {} tracked "
+                "inliers, {:.2f} m from the motion model's guess",
+                id.value, r.keyframe.value, kf.frame.value, r.matches, r.ransac_inliers, r.track.inliers,
+                (frame->CentreInWorld() - guess_centre).norm());
+  reference_ = r.keyframe;
+  return r.track;
 }
 
 void SlamSystem::SkipFrame(size_t index, double timestamp_s) {
@@ -340,11 +377,13 @@ void SlamSystem::ProcessFrame(PreparedFrame prepared) {
     // the last frame-to-frame motion repeated is the fallback guess.
     std::vector<geometry::Rigid3d> extra;
     if (last_ && prev_) extra.push_back((last_->second * prev_->second.Inverse()) * last_->second);
-    const tracking::TrackResult tr =
-        tracker_.Track(&map_, reference_, frames_since_keyframe_, &current, extra);
+    tracking::TrackResult tr = tracker_.Track(&map_, reference_, frames_since_keyframe_, &current, extra);
     if (tr.extra_guess > 0) {
       HDPV_LOG_INFO("frame {}: tracked from the per-frame motion guess ({} inliers{})", frame.index,
                     tr.inliers, tr.competing_guess_won ? ", more than the constant-velocity guess" : "");
+    }
+    if (!tr.ok && options_.tracking.relocalisation.enabled) {
+      if (const std::optional<tracking::TrackResult> relocalised = Relocalise(record.id, &current)) tr = *relocalised;
     }
     times.tracking = sw.ElapsedMs();
     RecordFeatureDepth(current, images, frame.image, tr.ok, &record);
@@ -356,19 +395,33 @@ void SlamSystem::ProcessFrame(PreparedFrame prepared) {
       HDPV_LOG_INFO("frame {}: tracked from a guess yawed by {:.0f} deg ({} inliers)", frame.index,
                     tr.recovery_yaw_deg, tr.inliers);
     }
+    const tracking::RelocalisationOptions& reloc = options_.tracking.relocalisation;
     if (!tr.ok) {
-      // Lost: start a new map segment here, continuing from the predicted
-      // pose so the trajectory stays in one frame (with the drift of one
-      // prediction). The frame itself is reported lost.
-      HDPV_LOG_WARN("frame {}: tracking lost ({} matches, {} inliers); starting a new map segment",
-                    frame.index, tr.matches, tr.inliers);
       ++stats_.frames_lost;
-      sw.Reset();
-      // Initialise marks the new segment's keyframe; the frame stays reported lost.
-      if (!Initialise(std::move(current), frame.image, &record)) initialised_ = false;
+      ++lost_in_a_row_;
       record.state = FrameState::kLost;
-      times.mapping = sw.ElapsedMs();
+      if (reloc.enabled && lost_in_a_row_ <= reloc.max_lost_frames) {
+        // Keep the map: the next frames try to track and relocalise in it
+        // (a transient, such as dropped or unusable panoramas, costs these
+        // frames and not the map's continuity).
+        HDPV_LOG_WARN("frame {}: tracking lost ({} matches, {} inliers), not relocalised; {} of {} lost frames "
+                      "before a new map segment",
+                      frame.index, tr.matches, tr.inliers, lost_in_a_row_, reloc.max_lost_frames);
+      } else {
+        // Start a new map segment here, continuing from the predicted pose
+        // so the trajectory stays in one frame (with the drift of the
+        // prediction). The frame itself is reported lost; Initialise marks
+        // it as the new segment's keyframe.
+        HDPV_LOG_WARN("frame {}: tracking lost ({} matches, {} inliers); starting a new map segment",
+                      frame.index, tr.matches, tr.inliers);
+        sw.Reset();
+        if (!Initialise(std::move(current), frame.image, &record)) initialised_ = false;
+        record.state = FrameState::kLost;
+        lost_in_a_row_ = 0;
+        times.mapping = sw.ElapsedMs();
+      }
     } else {
+      lost_in_a_row_ = 0;
       record.cam_from_world = current.cam_from_world;
       sw.Reset();
       std::vector<tracking::AssociationFeature> assoc(current.NumFeatures());

@@ -26,6 +26,7 @@ void TrackerOptions::Check() const {
   CheckOption(min_frames_between_keyframes >= 1 && min_frames_between_keyframes <= max_frames_between_keyframes,
               "min_frames_between_keyframes", "must be in [1, max_frames_between_keyframes]");
   core::CheckSection("pose", pose);
+  core::CheckSection("relocalisation", relocalisation);
 }
 
 Tracker::Tracker(const TrackerOptions& options) : options_(options), pose_optimizer_(options.pose) {

@@ -256,6 +256,50 @@ TEST(SlamE2E, UndecodableFrameIsSkippedAndCounted) {
   EXPECT_NE(Read(out / "run.log").find(images[10].filename().string()), std::string::npos);
 }
 
+// Panoramas 66..75 dropped (a recording gap of ~8 m) in the CI sequence's
+// first turn: the motion model's guess for frame 76 is far off and it is
+// lost. Tracking keeps the map (tracking.relocalisation.max_lost_frames) and
+// frame 77 is tracked in it again: one segment, the gap costs one frame.
+// Starting a new segment at once (max_lost_frames 0, the behaviour before
+// relocalisation) puts the rest of the route at that guess: 2 segments and
+// ATE 7.1 m against 0.15 m (measured at the commit adding this test).
+TEST(SlamE2E, PanoramasDroppedInATurnKeepOneMap) {
+  ASSERT_FALSE(Sequence().empty());
+  const fs::path seq = kWork / "seq_gap";
+  fs::remove_all(seq);
+  fs::create_directories(seq / "PanoramicImages");
+  for (const auto& e : fs::directory_iterator(Sequence())) {
+    const auto name = e.path().filename();
+    if (name == "PanoramicImages") continue;
+    if (name == "LidarData" || name == "depth_gt") fs::create_directory_symlink(e.path(), seq / name);
+    else fs::copy(e.path(), seq / name, fs::copy_options::recursive);
+  }
+  std::vector<fs::path> images;
+  for (const auto& e : fs::directory_iterator(Sequence() / "PanoramicImages")) images.push_back(e.path());
+  std::sort(images.begin(), images.end());
+  for (size_t i = 0; i < images.size(); ++i) {
+    if (i < 66 || i > 75) fs::create_symlink(images[i], seq / "PanoramicImages" / images[i].filename());
+  }
+  const YAML::Node t = YAML::LoadFile((kSrc / "tests/regression/thresholds.yaml").string());
+  const fs::path out = kWork / "run_gap";
+  ASSERT_EQ(RunCmd(Slam(out, "", seq)), 0);
+  const std::string m = Read(out / "metrics.json");
+  EXPECT_EQ(JsonNumber(m, "frames_skipped"), 10);
+  const double lost = JsonNumber(m, "frames_lost");
+  EXPECT_GE(lost, 1);
+  EXPECT_LE(lost, 5);
+  EXPECT_EQ(JsonNumber(m, "map_segments"), 1);
+  EXPECT_EQ(JsonNumber(m, "attempts"), lost);  // relocalisation tried on each lost frame
+  const double ate = JsonNumber(m, "ate_rmse_m");
+  EXPECT_LE(ate, t["ate_rmse_m"].as<double>());
+
+  const fs::path at_once = kWork / "run_gap_new_segment";
+  ASSERT_EQ(RunCmd(Slam(at_once, "--set tracking.relocalisation.max_lost_frames=0", seq)), 0);
+  const std::string m0 = Read(at_once / "metrics.json");
+  EXPECT_EQ(JsonNumber(m0, "map_segments"), 2);
+  EXPECT_GT(JsonNumber(m0, "ate_rmse_m"), 2 * ate);
+}
+
 // A copy of the CI sequence made of links, with the defects `kinds` holds:
 // "truncated" (scan 5 cut to 1001 bytes), "nan" (frame 2's scan all NaN),
 // "noscan" (frame 3's scans removed), "duplicate" (frame 5's row twice),

@@ -227,6 +227,64 @@ TEST(LoopCloser, ClosesDriftedRingAndFusesLandmarks) {
   EXPECT_LT(lm_err / n, 0.3);
 }
 
+// Tracking was lost at keyframe 30 of the ring and a new map segment started
+// at a guess 15 m and 30 deg off, with landmarks of its own (the pipeline's
+// SlamSystem after a loss; Map::AddKeyframe hangs its first keyframe from the
+// one before the break). The loop back to the start is refused as an
+// implausible correction while the closer does not know of the break; told
+// of it (StartSegment), it merges the segments: the second moves whole onto
+// the first, without the edge across the break bending it.
+TEST(LoopCloser, LoopAcrossASegmentBreakMergesTheSegments) {
+  for (const bool announced : {false, true}) {
+    SCOPED_TRACE(announced ? "break announced" : "break not announced");
+    std::mt19937 rng(5);
+    Ring ring = MakeRing(60, rng);
+    const int brk = 30;
+    const Rigid3d guess_error(Eigen::Quaterniond(Eigen::AngleAxisd(30 * M_PI / 180, Eigen::Vector3d::UnitZ())),
+                              Eigen::Vector3d(10, -11, 0));
+    for (int k = brk; k < ring.num_keyframes; ++k) ring.drift[k] = guess_error * ring.drift[k];
+    RingMapper first(ring, Identity(ring), &rng), second(ring, Identity(ring), &rng);
+    LoopCloser closer(TestOptions(), 7, TrainOn(ring));
+    mapping::Map map;
+    std::vector<KeyframeId> ids;
+    LoopResult closed;
+    int implausible = 0;
+    double error_before = 0;
+    for (int k = 0; k < ring.num_keyframes; ++k) {
+      ids.push_back((k < brk ? first : second).Add(&map, k));
+      if (k == brk) {
+        EXPECT_EQ(map.keyframe(ids.back()).parent, ids[brk - 1]);
+        if (announced) closer.StartSegment(ids.back());
+      }
+      error_before = MaxCentreError(map, ring, ids);
+      const LoopResult r = closer.Process(&map, ids.back());
+      implausible += r.reason.find("implausible correction") != std::string::npos;
+      if (r.closed) {
+        closed = r;
+        break;
+      }
+    }
+    if (!announced) {
+      EXPECT_EQ(closer.loops_closed(), 0);
+      EXPECT_GT(implausible, 0);
+      continue;
+    }
+    ASSERT_TRUE(closed.closed) << closed.reason;
+    EXPECT_TRUE(closed.merged);
+    EXPECT_EQ(closer.segments_merged(), 1);
+    map.CheckConsistency();
+    const int cand_index = static_cast<int>(closed.candidate.value);
+    const double error_after = MaxCentreError(map, ring, ids, ring.drift[cand_index]);
+    std::printf("merge: closed %zu -> %d, moved %.2f m, turned %.1f deg, max error %.3f -> %.3f m\n", ids.size() - 1,
+                cand_index, closed.correction_m, closed.correction_deg, error_before, error_after);
+    EXPECT_GT(error_before, 10.0);
+    // What is left is the second segment's own drift (~1.8 deg over its
+    // 60 m): with nothing across the break it hangs whole from the loop at
+    // its end (1.58 m). Bent by the break's edge it would be far worse.
+    EXPECT_LT(error_after, 2.0);
+  }
+}
+
 // The ring's drift turns the query by ~4 deg: a rotation bound below that
 // refuses the loop, naming the bound; the default bound accepts it (above).
 TEST(LoopCloser, RefusesAnImplausibleRotationCorrection) {

@@ -164,6 +164,13 @@ struct LoopClosingOptions {
   // opposite direction, asked for 180 deg with 76 pose inliers.
   double max_correction_deg = 10.0;
   double max_correction_deg_per_km = 5.0;
+  // A loop whose candidate lies before the start of a map segment that no
+  // loop has joined yet (tracking was lost and a new segment started at the
+  // motion model's guess, StartSegment) merges the two: the break's own error
+  // is that guess's, unbounded by the drift, so these are added to the
+  // bounds above. The geometric checks are the same as for any loop.
+  double merge_max_correction_m = 100.0;
+  double merge_max_correction_deg = 180.0;
 
   // Correction.
   LoopEssentialGraphOptions pose_graph;
@@ -219,6 +226,10 @@ struct LoopClosingOptions {
             "largest plausible correction per metre of path since the candidate");
     v.Field("max_correction_deg", max_correction_deg,
             "deg, largest plausible query rotation correction (constant part)");
+    v.Field("merge_max_correction_m", merge_max_correction_m,
+            "m added to the plausible correction when a loop merges an unjoined map segment");
+    v.Field("merge_max_correction_deg", merge_max_correction_deg,
+            "deg added to the plausible rotation correction when a loop merges an unjoined map segment");
     v.Field("max_correction_deg_per_km", max_correction_deg_per_km,
             "largest plausible rotation correction per km of path since the candidate (deg)");
     v.Section("pose_graph", pose_graph);
@@ -256,6 +267,7 @@ struct LoopResult {
   double time_s = 0;          // whole Process()
   double pose_graph_s = 0;
   double ba_s = 0;
+  bool merged = false;  // the loop joined the query's map segment to the candidate's
   std::string reason;  // why not closed (empty when closed)
 };
 
@@ -267,6 +279,10 @@ double LoopGateScale(const mapping::Map& map);
 struct LoopVerification {
   bool accepted = false;
   KeyframeId candidate;
+  // Valid: the first keyframe of the query's map segment, which starts after
+  // the candidate and no loop has joined yet: the loop merges the segments
+  // (wider plausibility bounds; the correction moves that segment whole).
+  KeyframeId merge_at;
   geometry::Sim3d candidate_from_query;  // p_in_candidate = S * p_in_query (rigid once accepted)
   int pose_inliers = 0;                  // projection check
   int pose_matches = 0;                  // its matches (before the inlier test)
@@ -286,7 +302,7 @@ struct LoopVerification {
 LoopVerification VerifyLoopCandidate(const mapping::Map& map, const Vocabulary& vocabulary, KeyframeId query,
                                      const FeatureVector& query_features, KeyframeId candidate,
                                      const LoopClosingOptions& options, std::uint64_t seed,
-                                     bool from_pose_prior = false);
+                                     bool from_pose_prior = false, KeyframeId merge_at = KeyframeId());
 
 struct LoopCorrectionStats {
   int connected = 0;  // query + covisible keyframes moved by the propagated correction
@@ -315,6 +331,18 @@ class LoopCloser {
 
   // See the file comment. kf must be in the map (ContractError otherwise).
   LoopResult Process(mapping::Map* map, KeyframeId kf);
+
+  // Keyframes whose BoW vectors score best against these descriptors (a
+  // frame's, N x 32 CV_8U), best first, at most max_results and at most the
+  // database's max_results: relocalisation's place recognition. Keyframes
+  // are in the database once Process has seen them.
+  std::vector<KeyframeId> PlaceCandidates(const cv::Mat& descriptors, int max_results) const;
+
+  // A new map segment starts at this keyframe (tracking was lost; the first
+  // segment needs no call). A later loop from it to a keyframe before it
+  // merges the segments (LoopClosingOptions::merge_max_correction_m).
+  void StartSegment(KeyframeId first);
+  int segments_merged() const { return segments_merged_; }
 
   // Drops a culled keyframe from the database (no-op when absent).
   void EraseKeyframe(KeyframeId kf);
@@ -357,6 +385,10 @@ class LoopCloser {
   int loops_detected_ = 0;
   int loops_closed_ = 0;
   double total_time_s_ = 0;
+  // First keyframe of each map segment after the first, and whether a loop
+  // has joined it to the keyframes before it.
+  std::vector<std::pair<KeyframeId, bool>> segment_starts_;
+  int segments_merged_ = 0;
 };
 
 }  // namespace hdpv::loop

@@ -15,6 +15,7 @@
 #include "hdpv/mapping/map.h"
 #include "hdpv/pipeline/frame_snapshot.h"
 #include "hdpv/pipeline/options.h"
+#include "hdpv/tracking/relocaliser.h"
 #include "hdpv/tracking/tracker.h"
 
 namespace hdpv::pipeline {
@@ -67,6 +68,10 @@ struct SlamStats {
   size_t tracking_rejected = 0, landmarks_culled = 0;
   size_t keyframes_culled = 0;  // redundant keyframes erased (mapping.cull_keyframes)
   size_t lidar_on_mask = 0;  // LiDAR returns dropped on masked pixels (depth.drop_on_mask)
+  // Lost frames that tracking.relocalisation tried, and those it posed in the
+  // map (counted as tracked, not lost).
+  size_t relocalisation_attempts = 0, frames_relocalised = 0;
+  size_t segments_merged = 0;  // map segments a loop joined to the one before (loop::LoopCloser::StartSegment)
 };
 
 // The frames whose pose is kept relative to a keyframe that was culled now
@@ -137,6 +142,10 @@ class SlamSystem {
   // Up direction of a keyframe-to-be from its image (mapping.up_prior).
   void MeasureUp(const cv::Mat& image, mapping::Keyframe* kf);
   void CloseLoops(KeyframeId kf, FrameRecord* record, StageTimes* times);
+  // Tracking failed on *frame: tries tracking.relocalisation's candidates
+  // (the reference keyframe, its covisible ones, place recognition's). On
+  // success *frame is tracked and reference_ is the keyframe it matched.
+  std::optional<tracking::TrackResult> Relocalise(FrameId id, mapping::Keyframe* frame);
 
   SlamOptions options_;
   geometry::Rigid3d cam_from_lidar_;
@@ -153,6 +162,7 @@ class SlamSystem {
   SlamStats stats_;
   KeyframeId reference_;
   int frames_since_keyframe_ = 0;
+  int lost_in_a_row_ = 0;  // consecutive lost frames since the last tracked one
   Eigen::Vector3d up_sum_ = Eigen::Vector3d::Zero();  // world up measurements so far
   int up_count_ = 0;
   bool initialised_ = false;

@@ -16,6 +16,44 @@
 
 namespace hdpv::tracking {
 
+// Relocalisation of a lost frame: tracking/relocaliser.h.
+// Config section "tracking.relocalisation".
+struct RelocalisationOptions {
+  bool enabled = true;
+  // Consecutive lost frames that keep trying to relocalise in the map before
+  // a new map segment starts at the motion model's prediction (the frames in
+  // between have no pose). A transient (dropped or unusable panoramas) then
+  // costs those frames and not the map's continuity.
+  int max_lost_frames = 5;
+  int covisible_candidates = 5;  // the last reference keyframe's covisible keyframes tried
+  int place_candidates = 5;      // place-recognition candidates tried (needs loop closing's vocabulary)
+  int max_hamming = 64;          // descriptor match bound
+  double ratio = 0.8;            // best < ratio * second best
+  int min_matches = 20;          // fewer descriptor matches with a keyframe: the keyframe is passed over
+  int ransac_iterations = 500;   // at most; fewer once the inlier ratio is known (p = 0.999)
+  double inlier_px = 3.0;        // bearing angle of an inlier, in pixels at 1024 px width
+  int min_ransac_inliers = 15;
+  int min_inliers = 50;          // tracked inliers from the RANSAC pose to accept the frame
+
+  template <class V>
+  void VisitFields(V& v) {
+    v.Field("enabled", enabled, "try to relocalise a lost frame in the map before starting a new segment");
+    v.Field("max_lost_frames", max_lost_frames,
+            "consecutive lost frames that keep trying to relocalise before a new map segment starts");
+    v.Field("covisible_candidates", covisible_candidates,
+            "covisible keyframes of the last reference keyframe tried as candidates");
+    v.Field("place_candidates", place_candidates, "place-recognition candidates tried (loop closing on)");
+    v.Field("max_hamming", max_hamming, "maximum descriptor distance of a match");
+    v.Field("ratio", ratio, "best/second-best descriptor distance ratio");
+    v.Field("min_matches", min_matches, "descriptor matches needed before RANSAC");
+    v.Field("ransac_iterations", ransac_iterations, "largest number of P3P RANSAC samples");
+    v.Field("inlier_px", inlier_px, "bearing error of a RANSAC inlier (px at 1024 width)");
+    v.Field("min_ransac_inliers", min_ransac_inliers, "RANSAC inliers needed to track from its pose");
+    v.Field("min_inliers", min_inliers, "tracked inliers needed to accept the relocalisation");
+  }
+  void Check() const;
+};
+
 // Config section "tracking".
 struct TrackerOptions {
   double search_radius_px = 10.0;       // first search window (octave 0), at 1024 px width
@@ -47,6 +85,7 @@ struct TrackerOptions {
   double keyframe_tracked_ratio = 0.6;    // inliers < ratio * reference keyframe's established landmarks
   int keyframe_min_inliers = 100;         // fewer inliers: keyframe
   optim::PoseOptimizer::Options pose;
+  RelocalisationOptions relocalisation;
 
   template <class V>
   void VisitFields(V& v) {
@@ -68,6 +107,7 @@ struct TrackerOptions {
             "keyframe when inliers < ratio * landmarks of the reference keyframe");
     v.Field("keyframe_min_inliers", keyframe_min_inliers, "keyframe when inliers fall below this");
     v.Section("pose", pose);
+    v.Section("relocalisation", relocalisation);
   }
   void Check() const;
 };

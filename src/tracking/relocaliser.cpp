@@ -1,0 +1,207 @@
+#include "hdpv/tracking/relocaliser.h"
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/core/eigen.hpp>
+#include <random>
+
+#include "hdpv/core/logging.h"
+#include "hdpv/features/matcher.h"
+#include "hdpv/optim/pose_optimizer.h"
+
+namespace hdpv::tracking {
+
+void RelocalisationOptions::Check() const {
+  using core::CheckOption;
+  CheckOption(max_lost_frames >= 0, "max_lost_frames", "must be >= 0");
+  CheckOption(covisible_candidates >= 0, "covisible_candidates", "must be >= 0");
+  CheckOption(place_candidates >= 0, "place_candidates", "must be >= 0");
+  CheckOption(max_hamming > 0 && max_hamming <= 256, "max_hamming", "must be in (0, 256]");
+  CheckOption(ratio > 0 && ratio <= 1, "ratio", "must be in (0, 1]");
+  CheckOption(min_matches >= 4, "min_matches", "must be >= 4");
+  CheckOption(ransac_iterations >= 1, "ransac_iterations", "must be >= 1");
+  CheckOption(inlier_px > 0, "inlier_px", "must be > 0");
+  CheckOption(min_ransac_inliers >= 4, "min_ransac_inliers", "must be >= 4");
+  CheckOption(min_inliers >= 1, "min_inliers", "must be >= 1");
+}
+
+namespace {
+
+// The up to four cam_from_world solutions of one minimal sample. The three
+// bearings are turned so that their mean is the virtual camera's optical
+// axis; a sample spread over more than a hemisphere around it is refused.
+std::vector<geometry::Rigid3d> SolveMinimal(const Eigen::Vector3d* b, const Eigen::Vector3d* p) {
+  std::vector<geometry::Rigid3d> out;
+  const Eigen::Vector3d axis = (b[0] + b[1] + b[2]).normalized();
+  if (!axis.allFinite()) return out;
+  const Eigen::Quaterniond virt_from_cam = Eigen::Quaterniond::FromTwoVectors(axis, Eigen::Vector3d::UnitZ());
+  std::vector<cv::Point3d> object(3);
+  std::vector<cv::Point2d> image(3);
+  for (int k = 0; k < 3; ++k) {
+    const Eigen::Vector3d q = virt_from_cam * b[k];
+    if (q.z() < 0.2) return out;  // > 78 deg from the axis: the pinhole's plane is unreliable
+    image[k] = cv::Point2d(q.x() / q.z(), q.y() / q.z());
+    object[k] = cv::Point3d(p[k].x(), p[k].y(), p[k].z());
+  }
+  std::vector<cv::Mat> rvecs, tvecs;
+  const int n = cv::solveP3P(object, image, cv::Mat::eye(3, 3, CV_64F), cv::noArray(), rvecs, tvecs,
+                             cv::SOLVEPNP_AP3P);
+  const Eigen::Quaterniond cam_from_virt = virt_from_cam.conjugate();
+  for (int s = 0; s < n; ++s) {
+    cv::Mat r;
+    cv::Rodrigues(rvecs[static_cast<size_t>(s)], r);
+    Eigen::Matrix3d rot;
+    Eigen::Vector3d t;
+    cv::cv2eigen(r, rot);
+    cv::cv2eigen(tvecs[static_cast<size_t>(s)], t);
+    if (!rot.allFinite() || !t.allFinite()) continue;
+    out.emplace_back(cam_from_virt * Eigen::Quaterniond(rot).normalized(), cam_from_virt * t);
+  }
+  return out;
+}
+
+int CountInliers(const geometry::Rigid3d& cam_from_world, const std::vector<Eigen::Vector3d>& bearings,
+                 const std::vector<Eigen::Vector3d>& p_in_world, double cos_threshold, std::vector<char>* inliers) {
+  int n = 0;
+  inliers->assign(bearings.size(), 0);
+  for (size_t i = 0; i < bearings.size(); ++i) {
+    const Eigen::Vector3d d = cam_from_world * p_in_world[i];
+    const double norm = d.norm();
+    if (norm <= 1e-9) continue;
+    if (d.dot(bearings[i]) >= cos_threshold * norm) {
+      (*inliers)[i] = 1;
+      ++n;
+    }
+  }
+  return n;
+}
+
+}  // namespace
+
+AbsolutePoseResult EstimateAbsolutePoseRansac(const std::vector<Eigen::Vector3d>& bearings,
+                                              const std::vector<Eigen::Vector3d>& p_in_world,
+                                              double inlier_angle_rad, int max_iterations, int min_inliers,
+                                              std::uint64_t seed) {
+  HDPV_CHECK(bearings.size() == p_in_world.size(), "one world point per bearing");
+  HDPV_CHECK(inlier_angle_rad > 0 && max_iterations >= 1, "bad RANSAC settings");
+  AbsolutePoseResult best;
+  const size_t n = bearings.size();
+  if (n < 3) return best;
+  const double cos_threshold = std::cos(inlier_angle_rad);
+  std::mt19937_64 rng(seed);
+  std::vector<char> inliers;
+  int needed = max_iterations;
+  for (int it = 0; it < needed; ++it) {
+    ++best.iterations;
+    // Three distinct indices; the modulo keeps the draw the same on every
+    // standard library (std::uniform_int_distribution is not specified).
+    size_t idx[3];
+    idx[0] = rng() % n;
+    do idx[1] = rng() % n; while (idx[1] == idx[0]);
+    do idx[2] = rng() % n; while (idx[2] == idx[0] || idx[2] == idx[1]);
+    const Eigen::Vector3d b[3] = {bearings[idx[0]], bearings[idx[1]], bearings[idx[2]]};
+    const Eigen::Vector3d p[3] = {p_in_world[idx[0]], p_in_world[idx[1]], p_in_world[idx[2]]};
+    for (const geometry::Rigid3d& pose : SolveMinimal(b, p)) {
+      const int count = CountInliers(pose, bearings, p_in_world, cos_threshold, &inliers);
+      if (count <= best.num_inliers) continue;
+      best.num_inliers = count;
+      best.cam_from_world = pose;
+      best.inliers = inliers;
+      // Samples for a 0.999 chance of one all-inlier sample at this ratio.
+      const double w = static_cast<double>(count) / static_cast<double>(n);
+      const double all_in = w * w * w;
+      if (all_in >= 1.0 - 1e-12) {
+        needed = it + 1;
+      } else {
+        const double k = std::log(1e-3) / std::log(1.0 - all_in);
+        needed = std::min(max_iterations, std::max(it + 1, static_cast<int>(std::ceil(k))));
+      }
+    }
+  }
+  if (best.num_inliers < min_inliers) return best;
+  // A minimal sample's pose carries its three bearings' noise (tenths of a
+  // degree); the pose optimiser over the inliers removes it. Its chi2 gate
+  // (2 dof, 95 %) at sigma = angle / 2.45 is the RANSAC inlier angle.
+  std::vector<optim::PoseObservation> obs;
+  for (size_t i = 0; i < n; ++i) {
+    if (!best.inliers[i]) continue;
+    optim::PoseObservation o;
+    o.p_in_world = p_in_world[i];
+    o.bearing = bearings[i];
+    o.sigma_rad = inlier_angle_rad / 2.45;
+    obs.push_back(o);
+  }
+  optim::PoseOptimizer::Options po;
+  po.min_inliers = min_inliers;
+  const optim::PoseResult refined = optim::PoseOptimizer(po).Optimize(best.cam_from_world, obs);
+  if (refined.ok()) {
+    const int count = CountInliers(refined.cam_from_world, bearings, p_in_world, cos_threshold, &inliers);
+    if (count >= best.num_inliers) {
+      best.cam_from_world = refined.cam_from_world;
+      best.num_inliers = count;
+      best.inliers = inliers;
+    }
+  }
+  best.ok = true;
+  return best;
+}
+
+RelocalisationResult Relocalise(mapping::Map* map, const std::vector<KeyframeId>& candidates,
+                                const Tracker& tracker, const RelocalisationOptions& options,
+                                std::uint64_t seed, int frames_since_keyframe, mapping::Keyframe* frame) {
+  RelocalisationResult result;
+  const geometry::Rigid3d guess = frame->cam_from_world;
+  features::MatchOptions mo;
+  mo.max_distance = options.max_hamming;
+  mo.ratio = options.ratio;
+  mo.check_orientation = false;  // keyframes keep no keypoint angles
+  const double inlier_rad = options.inlier_px * 2.0 * M_PI / 1024.0;
+  for (const KeyframeId id : candidates) {
+    const mapping::Keyframe* kf = map->FindKeyframe(id);
+    if (!kf) continue;
+    ++result.candidates_tried;
+    std::vector<LandmarkId> landmarks;
+    cv::Mat train;
+    for (const LandmarkId lm : kf->landmarks) {
+      const mapping::Landmark* l = lm.Valid() ? map->FindLandmark(lm) : nullptr;
+      if (!l || l->descriptor.empty()) continue;
+      landmarks.push_back(lm);
+      train.push_back(l->descriptor.AsMat());
+    }
+    const std::vector<features::Match> matches = features::MatchBruteForce(frame->descriptors, train, mo);
+    result.keyframe = id;
+    result.matches = static_cast<int>(matches.size());
+    result.ransac_inliers = 0;
+    result.track = TrackResult();
+    if (static_cast<int>(matches.size()) < options.min_matches) continue;
+    std::vector<Eigen::Vector3d> bearings, points;
+    for (const features::Match& m : matches) {
+      bearings.push_back(frame->Bearing(m.query));
+      points.push_back(map->landmark(landmarks[static_cast<size_t>(m.train)]).p_in_world);
+    }
+    const AbsolutePoseResult pose =
+        EstimateAbsolutePoseRansac(bearings, points, inlier_rad, options.ransac_iterations,
+                                   options.min_ransac_inliers, seed ^ (0x9E3779B97F4A7C15ull * id.value));
+    result.ransac_inliers = pose.num_inliers;
+    HDPV_LOG_DEBUG("relocalisation: keyframe {} (frame {}): {} matches, {} RANSAC inliers", id.value,
+                   kf->frame.value, matches.size(), pose.num_inliers);
+    if (!pose.ok) continue;
+    std::fill(frame->landmarks.begin(), frame->landmarks.end(), LandmarkId());
+    frame->cam_from_world = pose.cam_from_world;
+    // Track() counts the local map's landmarks visible/found even when the
+    // pose is refused below; that is only lost frames' share of the counters.
+    const TrackResult tr = tracker.Track(map, id, frames_since_keyframe, frame);
+    result.track = tr;
+    if (tr.ok && tr.inliers >= options.min_inliers) {
+      result.ok = true;
+      return result;
+    }
+  }
+  frame->cam_from_world = guess;
+  std::fill(frame->landmarks.begin(), frame->landmarks.end(), LandmarkId());
+  return result;
+}
+
+}  // namespace hdpv::tracking
