@@ -234,6 +234,10 @@ void LoopCloser::StartSegment(KeyframeId first) {
   segment_starts_.emplace_back(first, false);
 }
 
+void LoopCloser::MarkSegmentJoined(KeyframeId first) {
+  for (auto& [start, merged] : segment_starts_) merged = merged || start == first;
+}
+
 void LoopCloser::EraseKeyframe(KeyframeId kf) {
   database_.Erase(kf);
   indexed_.erase(kf);

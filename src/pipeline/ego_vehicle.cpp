@@ -1,5 +1,6 @@
 #include "hdpv/pipeline/ego_vehicle.h"
 
+#include <filesystem>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -23,11 +24,24 @@ EgoVehicle FindEgoVehicle(const io::DatasetOptions& selection, const features::E
   const size_t want = std::min<size_t>(n, static_cast<size_t>(options.frames));
   cv::Mat last;
   for (size_t k = 0; k < want; ++k) {
-    // Centres of `want` equal parts of the sequence.
-    const size_t i = std::min(n - 1, (2 * k + 1) * n / (2 * want));
-    const cv::Mat image = cv::imread(dataset.image_path(i).string(), cv::IMREAD_COLOR);
-    if (image.empty() || image.cols != dataset.image_width() || image.rows != dataset.image_height()) {
-      HDPV_LOG_WARN("ego mask: {} unreadable or of another size, passed over", dataset.image_path(i).string());
+    // The centre of each of `want` equal parts of the sequence, or the next
+    // usable panorama in that part (a recording with gaps lists panoramas
+    // that are missing; they are passed over without reading).
+    const size_t centre = std::min(n - 1, (2 * k + 1) * n / (2 * want));
+    const size_t part_end = std::min(n, (k + 1) * n / want + 1);
+    cv::Mat image;
+    for (size_t i = centre; i < part_end && image.empty(); ++i) {
+      const std::filesystem::path path = dataset.image_path(i);
+      if (!std::filesystem::is_regular_file(path)) continue;
+      image = cv::imread(path.string(), cv::IMREAD_COLOR);
+      if (!image.empty() && (image.cols != dataset.image_width() || image.rows != dataset.image_height())) {
+        HDPV_LOG_WARN("ego mask: {} is {}x{}, not {}x{}; passed over", path.string(), image.cols, image.rows,
+                      dataset.image_width(), dataset.image_height());
+        image.release();
+      }
+    }
+    if (image.empty()) {
+      HDPV_LOG_WARN("ego mask: no readable panorama from frame {} to {}, passed over", centre, part_end - 1);
       continue;
     }
     estimator.Add(image);

@@ -452,6 +452,7 @@ std::string MetricsJson(const RunFacts& f, const RunSummary& summary, const RunE
   json << "  \"frames\": " << summary.frames << ",\n  \"frames_tracked\": " << f.frames_tracked
        << ",\n  \"frames_lost\": " << st.frames_lost << ",\n  \"frames_skipped\": " << st.frames_skipped
        << ",\n  \"map_segments\": " << st.segments << ",\n  \"map_segments_merged\": " << st.segments_merged
+       << ",\n  \"map_segments_rejoined\": " << st.segments_rejoined
        << ",\n  \"relocalisation\": {\"attempts\": " << st.relocalisation_attempts
        << ", \"frames_relocalised\": " << st.frames_relocalised << "}"
        << ",\n  \"keyframes\": " << summary.keyframes
@@ -581,8 +582,9 @@ std::string ReportHtml(const RunFacts& f, const RunSummary& summary, const RunEv
       {"frames / tracked / lost / skipped",
        std::to_string(summary.frames) + " / " + std::to_string(est.size()) + " / " +
            std::to_string(st.frames_lost) + " / " + std::to_string(st.frames_skipped)},
-      {"map segments (merged by loops); lost frames relocalised / tried",
-       std::to_string(st.segments) + " (" + std::to_string(st.segments_merged) + "); " +
+      {"map segments (joined again by tracking / by loops); lost frames relocalised / tried",
+       std::to_string(st.segments) + " (" + std::to_string(st.segments_rejoined) + " / " +
+           std::to_string(st.segments_merged) + "); " +
            std::to_string(st.frames_relocalised) + " / " + std::to_string(st.relocalisation_attempts)},
       {"keyframes", std::to_string(summary.keyframes)},
       {"features with depth (mean share per frame)", Num(f.features_with_depth, 3)},

@@ -207,10 +207,18 @@ bool SlamSystem::Initialise(mapping::Keyframe frame, const cv::Mat& image, Frame
   MeasureUp(image, &map_.MutableKeyframe(kf));
   stats_.landmarks_from_depth += created.size();
   recent_landmarks_.insert(recent_landmarks_.end(), created.begin(), created.end());
+  const KeyframeId left = reference_;  // the map this segment leaves (when there was one)
   reference_ = kf;
   frames_since_keyframe_ = 0;
   initialised_ = true;
-  if (stats_.segments > 0 && loop_closer_) loop_closer_->StartSegment(kf);
+  if (stats_.segments > 0) {
+    if (loop_closer_) loop_closer_->StartSegment(kf);
+    // The map to try again: the one this segment leaves, or, when a young
+    // segment is lost before it rejoined, the one that segment left.
+    if (rejoin_frames_left_ == 0 || !map_.FindKeyframe(rejoin_reference_)) rejoin_reference_ = left;
+    young_root_ = kf;
+    rejoin_frames_left_ = options_.tracking.relocalisation.rejoin_frames;
+  }
   ++stats_.segments;
   record->state = FrameState::kInitialised;
   record->keyframe = true;
@@ -336,6 +344,81 @@ std::optional<tracking::TrackResult> SlamSystem::Relocalise(FrameId id, mapping:
   return r.track;
 }
 
+bool SlamSystem::Rejoin(const geometry::Rigid3d& predicted, FrameId id, mapping::Keyframe* frame,
+                        tracking::TrackResult* tr) {
+  const tracking::RelocalisationOptions& o = options_.tracking.relocalisation;
+  if (!map_.FindKeyframe(rejoin_reference_) || !map_.FindKeyframe(young_root_)) {
+    rejoin_frames_left_ = 0;
+    return false;
+  }
+  mapping::Keyframe probe = *frame;
+  std::fill(probe.landmarks.begin(), probe.landmarks.end(), LandmarkId());
+  probe.cam_from_world = predicted;
+  tracking::TrackResult old = tracker_.Track(&map_, rejoin_reference_, frames_since_keyframe_, &probe);
+  HDPV_LOG_DEBUG("frame {}: in the map left at keyframe {}: {} matches, {} inliers", id.value, rejoin_reference_.value,
+                 old.matches, old.inliers);
+  KeyframeId old_reference = rejoin_reference_;
+  if (!old.ok || old.inliers < o.min_inliers) {
+    if (!o.enabled) return false;
+    std::vector<KeyframeId> candidates;
+    for (const KeyframeId kf : map_.GetLocalWindow(rejoin_reference_, o.covisible_candidates + 1).keyframes) {
+      if (kf < young_root_) candidates.push_back(kf);
+    }
+    const std::uint64_t seed = (static_cast<std::uint64_t>(options_.seed) << 32) ^ id.value ^ (1ull << 31);
+    probe.cam_from_world = predicted;
+    const tracking::RelocalisationResult r =
+        tracking::Relocalise(&map_, candidates, tracker_, o, seed, frames_since_keyframe_, &probe);
+    if (!r.ok) return false;
+    old = r.track;
+    old_reference = r.keyframe;
+  }
+  if (!tr->ok) {
+    // Lost in the young segment too: nothing ties it to the old map. It is
+    // left as it is (a loop may merge it later), and tracking goes on in the
+    // old map, as if the new segment had not started.
+    HDPV_LOG_INFO("frame {}: tracked again in the map left at keyframe {} ({} inliers); the segment started at "
+                  "frame {} stays apart",
+                  id.value, old_reference.value, old.inliers, map_.keyframe(young_root_).frame.value);
+    rejoin_frames_left_ = 0;
+    reference_ = old_reference;
+    *frame = std::move(probe);
+    *tr = old;
+    return true;
+  }
+  // The frame's pose in the young segment and in the old map differ by a
+  // change of world frame: cam_from_old_world = cam_from_young_world * V.
+  const geometry::Rigid3d young_from_old = frame->cam_from_world.Inverse() * probe.cam_from_world;
+  const geometry::Rigid3d old_from_young = young_from_old.Inverse();
+  const double young_t = map_.keyframe(young_root_).timestamp_s;
+  for (auto it = map_.keyframes().lower_bound(young_root_); it != map_.keyframes().end(); ++it) {
+    mapping::Keyframe& kf = map_.MutableKeyframe(it->first);
+    kf.cam_from_world = kf.cam_from_world * young_from_old;
+  }
+  std::vector<LandmarkId> young_landmarks;
+  for (const auto& [lid, lm] : map_.landmarks()) {
+    if (lm.created_by.Valid() && !(lm.created_by < young_root_)) young_landmarks.push_back(lid);
+  }
+  for (const LandmarkId lid : young_landmarks) {
+    mapping::Landmark& lm = map_.MutableLandmark(lid);
+    lm.p_in_world = old_from_young * lm.p_in_world;
+  }
+  for (auto* stamped : {&last_, &prev_}) {
+    if (*stamped && (*stamped)->first >= young_t) (*stamped)->second = (*stamped)->second * young_from_old;
+  }
+  HDPV_LOG_INFO("frame {}: tracked again in the map left at keyframe {} ({} inliers); the segment started at frame "
+                "{} moved onto it by {:.2f} m, {:.1f} deg",
+                id.value, old_reference.value, old.inliers, map_.keyframe(young_root_).frame.value,
+                young_from_old.Inverse().translation.norm(),
+                geometry::RotationDistanceDeg(young_from_old, geometry::Rigid3d()));
+  if (loop_closer_) loop_closer_->MarkSegmentJoined(young_root_);
+  ++stats_.segments_rejoined;
+  rejoin_frames_left_ = 0;
+  reference_ = old_reference;
+  *frame = std::move(probe);
+  *tr = old;
+  return true;
+}
+
 void SlamSystem::SkipFrame(size_t index, double timestamp_s) {
   FrameRecord r;
   r.id = FrameId(static_cast<FrameId::value_type>(index));
@@ -384,6 +467,10 @@ void SlamSystem::ProcessFrame(PreparedFrame prepared) {
     }
     if (!tr.ok && options_.tracking.relocalisation.enabled) {
       if (const std::optional<tracking::TrackResult> relocalised = Relocalise(record.id, &current)) tr = *relocalised;
+    }
+    if (rejoin_frames_left_ > 0) {
+      --rejoin_frames_left_;
+      Rejoin(predicted, record.id, &current, &tr);
     }
     times.tracking = sw.ElapsedMs();
     RecordFeatureDepth(current, images, frame.image, tr.ok, &record);

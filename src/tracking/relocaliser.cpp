@@ -16,6 +16,7 @@ namespace hdpv::tracking {
 void RelocalisationOptions::Check() const {
   using core::CheckOption;
   CheckOption(max_lost_frames >= 0, "max_lost_frames", "must be >= 0");
+  CheckOption(rejoin_frames >= 0, "rejoin_frames", "must be >= 0");
   CheckOption(covisible_candidates >= 0, "covisible_candidates", "must be >= 0");
   CheckOption(place_candidates >= 0, "place_candidates", "must be >= 0");
   CheckOption(max_hamming > 0 && max_hamming <= 256, "max_hamming", "must be in (0, 256]");

@@ -5,6 +5,9 @@
 #include <cmath>
 #include <yaml-cpp/yaml.h>
 
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+
 #include <algorithm>
 #include <cstdlib>
 #include <vector>
@@ -256,16 +259,15 @@ TEST(SlamE2E, UndecodableFrameIsSkippedAndCounted) {
   EXPECT_NE(Read(out / "run.log").find(images[10].filename().string()), std::string::npos);
 }
 
-// Panoramas 66..75 dropped (a recording gap of ~8 m) in the CI sequence's
-// first turn: the motion model's guess for frame 76 is far off and it is
-// lost. Tracking keeps the map (tracking.relocalisation.max_lost_frames) and
-// frame 77 is tracked in it again: one segment, the gap costs one frame.
-// Starting a new segment at once (max_lost_frames 0, the behaviour before
-// relocalisation) puts the rest of the route at that guess: 2 segments and
-// ATE 7.1 m against 0.15 m (measured at the commit adding this test).
-TEST(SlamE2E, PanoramasDroppedInATurnKeepOneMap) {
+// A camera dropout: panoramas 100..102 of the CI sequence (a straight
+// stretch) are black, nothing to match in them. They are lost; the next
+// frame starts a new map segment at the motion model's guess and the one
+// after it is tracked in the old map again (tracking.relocalisation.
+// rejoin_frames), which moves the new segment onto it: one map. Without the
+// rejoin the segments stay apart (no loop follows on this route).
+TEST(SlamE2E, CameraDropoutRejoinsTheMap) {
   ASSERT_FALSE(Sequence().empty());
-  const fs::path seq = kWork / "seq_gap";
+  const fs::path seq = kWork / "seq_dropout";
   fs::remove_all(seq);
   fs::create_directories(seq / "PanoramicImages");
   for (const auto& e : fs::directory_iterator(Sequence())) {
@@ -277,27 +279,35 @@ TEST(SlamE2E, PanoramasDroppedInATurnKeepOneMap) {
   std::vector<fs::path> images;
   for (const auto& e : fs::directory_iterator(Sequence() / "PanoramicImages")) images.push_back(e.path());
   std::sort(images.begin(), images.end());
+  const cv::Mat first = cv::imread(images.front().string());
+  ASSERT_FALSE(first.empty());
+  const cv::Mat black(first.size(), first.type(), cv::Scalar::all(0));
   for (size_t i = 0; i < images.size(); ++i) {
-    if (i < 66 || i > 75) fs::create_symlink(images[i], seq / "PanoramicImages" / images[i].filename());
+    const fs::path dst = seq / "PanoramicImages" / images[i].filename();
+    if (i >= 100 && i <= 102) {
+      ASSERT_TRUE(cv::imwrite(dst.string(), black));
+    } else {
+      fs::create_symlink(images[i], dst);
+    }
   }
   const YAML::Node t = YAML::LoadFile((kSrc / "tests/regression/thresholds.yaml").string());
-  const fs::path out = kWork / "run_gap";
+  const fs::path out = kWork / "run_dropout";
   ASSERT_EQ(RunCmd(Slam(out, "", seq)), 0);
   const std::string m = Read(out / "metrics.json");
-  EXPECT_EQ(JsonNumber(m, "frames_skipped"), 10);
-  const double lost = JsonNumber(m, "frames_lost");
-  EXPECT_GE(lost, 1);
-  EXPECT_LE(lost, 5);
-  EXPECT_EQ(JsonNumber(m, "map_segments"), 1);
-  EXPECT_EQ(JsonNumber(m, "attempts"), lost);  // relocalisation tried on each lost frame
-  const double ate = JsonNumber(m, "ate_rmse_m");
-  EXPECT_LE(ate, t["ate_rmse_m"].as<double>());
+  EXPECT_EQ(JsonNumber(m, "frames_lost"), 3);
+  EXPECT_EQ(JsonNumber(m, "map_segments"), 2);
+  EXPECT_EQ(JsonNumber(m, "map_segments_rejoined"), 1);
+  // Relocalisation is tried on the first black frame; on the others no map
+  // could start either (no feature), so there is nothing to track against.
+  EXPECT_EQ(JsonNumber(m, "attempts"), 1);
+  EXPECT_LE(JsonNumber(m, "ate_rmse_m"), t["ate_rmse_m"].as<double>());
+  EXPECT_NE(Read(out / "run.log").find("tracked again in the map left at keyframe"), std::string::npos);
 
-  const fs::path at_once = kWork / "run_gap_new_segment";
-  ASSERT_EQ(RunCmd(Slam(at_once, "--set tracking.relocalisation.max_lost_frames=0", seq)), 0);
-  const std::string m0 = Read(at_once / "metrics.json");
+  const fs::path apart = kWork / "run_dropout_apart";
+  ASSERT_EQ(RunCmd(Slam(apart, "--set tracking.relocalisation.rejoin_frames=0", seq)), 0);
+  const std::string m0 = Read(apart / "metrics.json");
   EXPECT_EQ(JsonNumber(m0, "map_segments"), 2);
-  EXPECT_GT(JsonNumber(m0, "ate_rmse_m"), 2 * ate);
+  EXPECT_EQ(JsonNumber(m0, "map_segments_rejoined"), 0);
 }
 
 // A copy of the CI sequence made of links, with the defects `kinds` holds:
@@ -405,7 +415,9 @@ TEST(SlamE2E, BrokenInputFailsUnderFail) {
     const std::string text = Read(err);
     EXPECT_NE(text.find(message), std::string::npos) << kind << ": " << text;
     // A row the parser cannot read is named by file and line, like any other.
-    if (kind != "badrow") EXPECT_NE(text.find("on_bad_frame is fail"), std::string::npos) << kind << ": " << text;
+    if (kind != "badrow") {
+      EXPECT_NE(text.find("on_bad_frame is fail"), std::string::npos) << kind << ": " << text;
+    }
     EXPECT_FALSE(fs::exists(out)) << kind;
     for (const auto& e : fs::directory_iterator(kWork))
       EXPECT_EQ(e.path().filename().string().find("run_fail_" + kind + ".partial"), std::string::npos);

@@ -342,6 +342,9 @@ class LoopCloser {
   // segment needs no call). A later loop from it to a keyframe before it
   // merges the segments (LoopClosingOptions::merge_max_correction_m).
   void StartSegment(KeyframeId first);
+  // The segment starting at `first` was joined to the map before it by other
+  // means (tracking rejoined it): a later loop across it is an ordinary one.
+  void MarkSegmentJoined(KeyframeId first);
   int segments_merged() const { return segments_merged_; }
 
   // Drops a culled keyframe from the database (no-op when absent).

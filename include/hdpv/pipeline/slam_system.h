@@ -72,6 +72,7 @@ struct SlamStats {
   // map (counted as tracked, not lost).
   size_t relocalisation_attempts = 0, frames_relocalised = 0;
   size_t segments_merged = 0;  // map segments a loop joined to the one before (loop::LoopCloser::StartSegment)
+  size_t segments_rejoined = 0;  // ... that tracking joined to the map it left (tracking.relocalisation.rejoin_frames)
 };
 
 // The frames whose pose is kept relative to a keyframe that was culled now
@@ -146,6 +147,12 @@ class SlamSystem {
   // (the reference keyframe, its covisible ones, place recognition's). On
   // success *frame is tracked and reference_ is the keyframe it matched.
   std::optional<tracking::TrackResult> Relocalise(FrameId id, mapping::Keyframe* frame);
+  // A new segment is young (rejoin_frames_left_ > 0): *frame is tracked (and
+  // relocalised) in the map the segment left from `predicted`. On success
+  // *frame and *tr are the old map's tracking and true is returned; when *tr
+  // says the frame was tracked in the young segment too, the segment moves
+  // onto the old map (else it stays apart).
+  bool Rejoin(const geometry::Rigid3d& predicted, FrameId id, mapping::Keyframe* frame, tracking::TrackResult* tr);
 
   SlamOptions options_;
   geometry::Rigid3d cam_from_lidar_;
@@ -163,6 +170,10 @@ class SlamSystem {
   KeyframeId reference_;
   int frames_since_keyframe_ = 0;
   int lost_in_a_row_ = 0;  // consecutive lost frames since the last tracked one
+  // The young segment's first keyframe, the reference keyframe of the map it
+  // left, and the frames left to try that map (tracking.relocalisation.rejoin_frames).
+  KeyframeId young_root_, rejoin_reference_;
+  int rejoin_frames_left_ = 0;
   Eigen::Vector3d up_sum_ = Eigen::Vector3d::Zero();  // world up measurements so far
   int up_count_ = 0;
   bool initialised_ = false;

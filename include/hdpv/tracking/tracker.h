@@ -22,9 +22,14 @@ struct RelocalisationOptions {
   bool enabled = true;
   // Consecutive lost frames that keep trying to relocalise in the map before
   // a new map segment starts at the motion model's prediction (the frames in
-  // between have no pose). A transient (dropped or unusable panoramas) then
-  // costs those frames and not the map's continuity.
-  int max_lost_frames = 5;
+  // between have no pose). 0: a new segment starts at the first lost frame;
+  // rejoin_frames then tries the old map (docs/real_traits.md, "Tracking loss").
+  int max_lost_frames = 0;
+  // Frames after a new segment started that are also tracked (and
+  // relocalised) in the map it left, from the motion model's guess; the
+  // first that succeeds moves the new segment onto that map (a change of
+  // world frame from the two poses of that frame) and tracking goes on in it.
+  int rejoin_frames = 5;
   int covisible_candidates = 5;  // the last reference keyframe's covisible keyframes tried
   int place_candidates = 5;      // place-recognition candidates tried (needs loop closing's vocabulary)
   int max_hamming = 64;          // descriptor match bound
@@ -40,6 +45,8 @@ struct RelocalisationOptions {
     v.Field("enabled", enabled, "try to relocalise a lost frame in the map before starting a new segment");
     v.Field("max_lost_frames", max_lost_frames,
             "consecutive lost frames that keep trying to relocalise before a new map segment starts");
+    v.Field("rejoin_frames", rejoin_frames,
+            "frames after a new segment started that also try the map it left; success joins the segment to it");
     v.Field("covisible_candidates", covisible_candidates,
             "covisible keyframes of the last reference keyframe tried as candidates");
     v.Field("place_candidates", place_candidates, "place-recognition candidates tried (loop closing on)");
