@@ -12,6 +12,8 @@
 #include <cstdlib>
 #include <vector>
 #include <filesystem>
+#include <functional>
+#include <stdexcept>
 #include <fstream>
 #include <iterator>
 #include <regex>
@@ -63,6 +65,33 @@ const fs::path& Sequence() {
     }
     return s;
   }();
+  return seq;
+}
+
+// The CI sequence's panoramas, in frame order.
+std::vector<fs::path> SortedImages() {
+  std::vector<fs::path> images;
+  for (const auto& e : fs::directory_iterator(Sequence() / "PanoramicImages")) images.push_back(e.path());
+  std::sort(images.begin(), images.end());
+  return images;
+}
+
+// A copy of the CI sequence under kWork / name: the big folders linked, the
+// rest copied (the calibration search does not follow links), and each
+// panorama i made by image(i, source, destination).
+fs::path LinkedCopy(const std::string& name,
+                    const std::function<void(size_t, const fs::path&, const fs::path&)>& image) {
+  const fs::path seq = kWork / name;
+  fs::remove_all(seq);
+  fs::create_directories(seq / "PanoramicImages");
+  for (const auto& e : fs::directory_iterator(Sequence())) {
+    const auto n = e.path().filename();
+    if (n == "PanoramicImages") continue;
+    if (n == "LidarData" || n == "depth_gt") fs::create_directory_symlink(e.path(), seq / n);
+    else fs::copy(e.path(), seq / n, fs::copy_options::recursive);
+  }
+  const std::vector<fs::path> images = SortedImages();
+  for (size_t i = 0; i < images.size(); ++i) image(i, images[i], seq / "PanoramicImages" / images[i].filename());
   return seq;
 }
 
@@ -233,23 +262,11 @@ TEST(SlamE2E, BadInputFailsBeforeWorkAndLeavesNoOutput) {
 TEST(SlamE2E, UndecodableFrameIsSkippedAndCounted) {
   ASSERT_FALSE(Sequence().empty());
   // A copy of the sequence (links, except one image replaced by garbage).
-  const fs::path seq = kWork / "seq_corrupt";
-  fs::remove_all(seq);
-  fs::create_directories(seq / "PanoramicImages");
-  for (const auto& e : fs::directory_iterator(Sequence())) {
-    const auto name = e.path().filename();
-    if (name == "PanoramicImages") continue;
-    // Big folders are linked; the rest is copied (the calibration search does not follow links).
-    if (name == "LidarData" || name == "depth_gt") fs::create_directory_symlink(e.path(), seq / name);
-    else fs::copy(e.path(), seq / name, fs::copy_options::recursive);
-  }
-  std::vector<fs::path> images;
-  for (const auto& e : fs::directory_iterator(Sequence() / "PanoramicImages")) images.push_back(e.path());
-  std::sort(images.begin(), images.end());
-  for (size_t i = 0; i < images.size(); ++i) {
-    if (i == 10) std::ofstream(seq / "PanoramicImages" / images[i].filename()) << "not a jpeg";
-    else fs::create_symlink(images[i], seq / "PanoramicImages" / images[i].filename());
-  }
+  const std::vector<fs::path> images = SortedImages();
+  const fs::path seq = LinkedCopy("seq_corrupt", [](size_t i, const fs::path& src, const fs::path& dst) {
+    if (i == 10) std::ofstream(dst) << "not a jpeg";
+    else fs::create_symlink(src, dst);
+  });
   const fs::path out = kWork / "run_corrupt";
   ASSERT_EQ(RunCmd(Slam(out, "--set dataset.last_frame=30", seq)), 0);
   const std::string m = Read(out / "metrics.json");
@@ -267,29 +284,13 @@ TEST(SlamE2E, UndecodableFrameIsSkippedAndCounted) {
 // rejoin the segments stay apart (no loop follows on this route).
 TEST(SlamE2E, CameraDropoutRejoinsTheMap) {
   ASSERT_FALSE(Sequence().empty());
-  const fs::path seq = kWork / "seq_dropout";
-  fs::remove_all(seq);
-  fs::create_directories(seq / "PanoramicImages");
-  for (const auto& e : fs::directory_iterator(Sequence())) {
-    const auto name = e.path().filename();
-    if (name == "PanoramicImages") continue;
-    if (name == "LidarData" || name == "depth_gt") fs::create_directory_symlink(e.path(), seq / name);
-    else fs::copy(e.path(), seq / name, fs::copy_options::recursive);
-  }
-  std::vector<fs::path> images;
-  for (const auto& e : fs::directory_iterator(Sequence() / "PanoramicImages")) images.push_back(e.path());
-  std::sort(images.begin(), images.end());
-  const cv::Mat first = cv::imread(images.front().string());
+  const cv::Mat first = cv::imread(SortedImages().front().string());
   ASSERT_FALSE(first.empty());
   const cv::Mat black(first.size(), first.type(), cv::Scalar::all(0));
-  for (size_t i = 0; i < images.size(); ++i) {
-    const fs::path dst = seq / "PanoramicImages" / images[i].filename();
-    if (i >= 100 && i <= 102) {
-      ASSERT_TRUE(cv::imwrite(dst.string(), black));
-    } else {
-      fs::create_symlink(images[i], dst);
-    }
-  }
+  const fs::path seq = LinkedCopy("seq_dropout", [&](size_t i, const fs::path& src, const fs::path& dst) {
+    if (i < 100 || i > 102) fs::create_symlink(src, dst);
+    else if (!cv::imwrite(dst.string(), black)) throw std::runtime_error("cannot write " + dst.string());
+  });
   const YAML::Node t = YAML::LoadFile((kSrc / "tests/regression/thresholds.yaml").string());
   const fs::path out = kWork / "run_dropout";
   ASSERT_EQ(RunCmd(Slam(out, "", seq)), 0);
