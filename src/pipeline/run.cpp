@@ -454,7 +454,8 @@ std::string MetricsJson(const RunFacts& f, const RunSummary& summary, const RunE
        << ",\n  \"map_segments\": " << st.segments << ",\n  \"map_segments_merged\": " << st.segments_merged
        << ",\n  \"map_segments_rejoined\": " << st.segments_rejoined
        << ",\n  \"relocalisation\": {\"attempts\": " << st.relocalisation_attempts
-       << ", \"frames_relocalised\": " << st.frames_relocalised << "}"
+       << ", \"frames_relocalised\": " << st.frames_relocalised
+       << ", \"frames_bootstrapped\": " << st.frames_bootstrapped << "}"
        << ",\n  \"keyframes\": " << summary.keyframes
        << ",\n  \"keyframes_culled\": " << st.keyframes_culled
        << ",\n  \"map_points\": " << summary.map_points

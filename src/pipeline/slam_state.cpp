@@ -147,7 +147,7 @@ FrameSnapshot ReadSnapshot(BinaryReader* r) {
 
 // SlamStats is counters and times only, each listed here; the size check
 // stops a field added to it without a line here.
-static_assert(sizeof(SlamStats) == 6 * 8 + 6 * 8 + 7 * 8 + 7 * 8 + 3 * 8 + 2 * 4 + 2 * 8 + 4 * 8 + 4 * 8,
+static_assert(sizeof(SlamStats) == 6 * 8 + 6 * 8 + 7 * 8 + 7 * 8 + 3 * 8 + 2 * 4 + 2 * 8 + 4 * 8 + 5 * 8,
               "a field was added to SlamStats: add it to VisitStats");
 template <class S, class F>
 void VisitStats(S& s, F&& f) {
@@ -166,7 +166,7 @@ void VisitStats(S& s, F&& f) {
   for (int* v : {&s.loops_detected, &s.loops_closed}) f(*v);
   for (double* v : {&s.loop_s, &s.sum_or_fraction}) f(*v);
   for (size_t* v : {&s.tracking_rejected, &s.landmarks_culled, &s.lidar_on_mask, &s.keyframes_culled,
-                    &s.relocalisation_attempts, &s.frames_relocalised, &s.segments_merged,
+                    &s.relocalisation_attempts, &s.frames_relocalised, &s.frames_bootstrapped, &s.segments_merged,
                     &s.segments_rejoined})
     f(*v);
 }
@@ -207,6 +207,7 @@ void SlamSystem::SaveState(BinaryWriter* w) const {
   w->Pod(frames_since_keyframe_);
   w->Pod(lost_in_a_row_);
   WriteId(w, young_root_);
+  WriteId(w, segment_root_);
   WriteId(w, rejoin_reference_);
   w->Pod(rejoin_frames_left_);
   w->Matrix(up_sum_);
@@ -240,6 +241,7 @@ void SlamSystem::LoadState(BinaryReader* r) {
   frames_since_keyframe_ = r->Pod<int>();
   lost_in_a_row_ = r->Pod<int>();
   young_root_ = ReadId<KeyframeId>(r);
+  segment_root_ = ReadId<KeyframeId>(r);
   rejoin_reference_ = ReadId<KeyframeId>(r);
   rejoin_frames_left_ = r->Pod<int>();
   up_sum_ = r->Matrix<Eigen::Vector3d>();

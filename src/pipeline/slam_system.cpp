@@ -209,6 +209,7 @@ bool SlamSystem::Initialise(mapping::Keyframe frame, const cv::Mat& image, Frame
   recent_landmarks_.insert(recent_landmarks_.end(), created.begin(), created.end());
   const KeyframeId left = reference_;  // the map this segment leaves (when there was one)
   reference_ = kf;
+  segment_root_ = kf;
   frames_since_keyframe_ = 0;
   initialised_ = true;
   if (stats_.segments > 0) {
@@ -467,6 +468,21 @@ void SlamSystem::ProcessFrame(PreparedFrame prepared) {
     }
     if (!tr.ok && options_.tracking.relocalisation.enabled) {
       if (const std::optional<tracking::TrackResult> relocalised = Relocalise(record.id, &current)) tr = *relocalised;
+    }
+    const tracking::RelocalisationOptions& ro = options_.tracking.relocalisation;
+    if (!tr.ok && ro.enabled && ro.bootstrap_min_inliers > 0 && reference_ == segment_root_ &&
+        map_.keyframes().rbegin()->first == segment_root_) {
+      // The segment has only its first keyframe: too few landmarks, perhaps,
+      // for tracking's min_inliers (one-sided LiDAR).
+      const std::uint64_t seed = (static_cast<std::uint64_t>(options_.seed) << 32) ^ record.id.value ^ (1ull << 30);
+      const tracking::TrackResult b = tracking::Bootstrap(map_, segment_root_, ro, seed, &current);
+      if (b.ok) {
+        HDPV_LOG_INFO("frame {}: posed against the segment's only keyframe by P3P RANSAC ({} of {} matches); made a "
+                      "keyframe",
+                      frame.index, b.inliers, b.matches);
+        ++stats_.frames_bootstrapped;
+        tr = b;
+      }
     }
     if (rejoin_frames_left_ > 0) {
       --rejoin_frames_left_;

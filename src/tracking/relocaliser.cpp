@@ -26,6 +26,8 @@ void RelocalisationOptions::Check() const {
   CheckOption(inlier_px > 0, "inlier_px", "must be > 0");
   CheckOption(min_ransac_inliers >= 4, "min_ransac_inliers", "must be >= 4");
   CheckOption(min_inliers >= 1, "min_inliers", "must be >= 1");
+  CheckOption(bootstrap_min_inliers == 0 || bootstrap_min_inliers >= 6, "bootstrap_min_inliers",
+              "must be 0 (off) or >= 6");
 }
 
 namespace {
@@ -149,45 +151,64 @@ AbsolutePoseResult EstimateAbsolutePoseRansac(const std::vector<Eigen::Vector3d>
   return best;
 }
 
+namespace {
+
+// Descriptor matches of the frame with kf's landmarks, and the P3P RANSAC
+// pose over them (min_inliers to succeed). *matched receives, per match,
+// the frame feature and the landmark.
+AbsolutePoseResult PoseFromKeyframe(const mapping::Map& map, const mapping::Keyframe& kf,
+                                    const RelocalisationOptions& options, int min_inliers, std::uint64_t seed,
+                                    const mapping::Keyframe& frame,
+                                    std::vector<std::pair<int, LandmarkId>>* matched) {
+  features::MatchOptions mo;
+  mo.max_distance = options.max_hamming;
+  mo.ratio = options.ratio;
+  mo.check_orientation = false;  // keyframes keep no keypoint angles
+  std::vector<LandmarkId> landmarks;
+  cv::Mat train;
+  for (const LandmarkId lm : kf.landmarks) {
+    const mapping::Landmark* l = lm.Valid() ? map.FindLandmark(lm) : nullptr;
+    if (!l || l->descriptor.empty()) continue;
+    landmarks.push_back(lm);
+    train.push_back(l->descriptor.AsMat());
+  }
+  matched->clear();
+  for (const features::Match& m : features::MatchBruteForce(frame.descriptors, train, mo)) {
+    matched->emplace_back(m.query, landmarks[static_cast<size_t>(m.train)]);
+  }
+  if (static_cast<int>(matched->size()) < options.min_matches) return AbsolutePoseResult();
+  std::vector<Eigen::Vector3d> bearings, points;
+  for (const auto& [f, lm] : *matched) {
+    bearings.push_back(frame.Bearing(f));
+    points.push_back(map.landmark(lm).p_in_world);
+  }
+  const double inlier_rad = options.inlier_px * 2.0 * M_PI / 1024.0;
+  const AbsolutePoseResult pose =
+      EstimateAbsolutePoseRansac(bearings, points, inlier_rad, options.ransac_iterations, min_inliers,
+                                 seed ^ (0x9E3779B97F4A7C15ull * kf.id.value));
+  HDPV_LOG_DEBUG("relocalisation: keyframe {} (frame {}): {} matches, {} RANSAC inliers", kf.id.value,
+                 kf.frame.value, matched->size(), pose.num_inliers);
+  return pose;
+}
+
+}  // namespace
+
 RelocalisationResult Relocalise(mapping::Map* map, const std::vector<KeyframeId>& candidates,
                                 const Tracker& tracker, const RelocalisationOptions& options,
                                 std::uint64_t seed, int frames_since_keyframe, mapping::Keyframe* frame) {
   RelocalisationResult result;
   const geometry::Rigid3d guess = frame->cam_from_world;
-  features::MatchOptions mo;
-  mo.max_distance = options.max_hamming;
-  mo.ratio = options.ratio;
-  mo.check_orientation = false;  // keyframes keep no keypoint angles
-  const double inlier_rad = options.inlier_px * 2.0 * M_PI / 1024.0;
+  std::vector<std::pair<int, LandmarkId>> matched;
   for (const KeyframeId id : candidates) {
     const mapping::Keyframe* kf = map->FindKeyframe(id);
     if (!kf) continue;
     ++result.candidates_tried;
-    std::vector<LandmarkId> landmarks;
-    cv::Mat train;
-    for (const LandmarkId lm : kf->landmarks) {
-      const mapping::Landmark* l = lm.Valid() ? map->FindLandmark(lm) : nullptr;
-      if (!l || l->descriptor.empty()) continue;
-      landmarks.push_back(lm);
-      train.push_back(l->descriptor.AsMat());
-    }
-    const std::vector<features::Match> matches = features::MatchBruteForce(frame->descriptors, train, mo);
-    result.keyframe = id;
-    result.matches = static_cast<int>(matches.size());
-    result.ransac_inliers = 0;
-    result.track = TrackResult();
-    if (static_cast<int>(matches.size()) < options.min_matches) continue;
-    std::vector<Eigen::Vector3d> bearings, points;
-    for (const features::Match& m : matches) {
-      bearings.push_back(frame->Bearing(m.query));
-      points.push_back(map->landmark(landmarks[static_cast<size_t>(m.train)]).p_in_world);
-    }
     const AbsolutePoseResult pose =
-        EstimateAbsolutePoseRansac(bearings, points, inlier_rad, options.ransac_iterations,
-                                   options.min_ransac_inliers, seed ^ (0x9E3779B97F4A7C15ull * id.value));
+        PoseFromKeyframe(*map, *kf, options, options.min_ransac_inliers, seed, *frame, &matched);
+    result.keyframe = id;
+    result.matches = static_cast<int>(matched.size());
     result.ransac_inliers = pose.num_inliers;
-    HDPV_LOG_DEBUG("relocalisation: keyframe {} (frame {}): {} matches, {} RANSAC inliers", id.value,
-                   kf->frame.value, matches.size(), pose.num_inliers);
+    result.track = TrackResult();
     if (!pose.ok) continue;
     std::fill(frame->landmarks.begin(), frame->landmarks.end(), LandmarkId());
     frame->cam_from_world = pose.cam_from_world;
@@ -202,6 +223,27 @@ RelocalisationResult Relocalise(mapping::Map* map, const std::vector<KeyframeId>
   }
   frame->cam_from_world = guess;
   std::fill(frame->landmarks.begin(), frame->landmarks.end(), LandmarkId());
+  return result;
+}
+
+TrackResult Bootstrap(const mapping::Map& map, KeyframeId kf, const RelocalisationOptions& options,
+                      std::uint64_t seed, mapping::Keyframe* frame) {
+  TrackResult result;
+  const mapping::Keyframe* k = map.FindKeyframe(kf);
+  if (!k) return result;
+  std::vector<std::pair<int, LandmarkId>> matched;
+  const AbsolutePoseResult pose =
+      PoseFromKeyframe(map, *k, options, options.bootstrap_min_inliers, seed, *frame, &matched);
+  result.matches = static_cast<int>(matched.size());
+  result.inliers = pose.num_inliers;
+  if (!pose.ok) return result;
+  frame->cam_from_world = pose.cam_from_world;
+  std::fill(frame->landmarks.begin(), frame->landmarks.end(), LandmarkId());
+  for (size_t i = 0; i < matched.size(); ++i) {
+    if (pose.inliers[i]) frame->landmarks[static_cast<size_t>(matched[i].first)] = matched[i].second;
+  }
+  result.ok = true;
+  result.need_keyframe = true;
   return result;
 }
 

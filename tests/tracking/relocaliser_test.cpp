@@ -133,6 +133,44 @@ TEST(Relocalise, FrameOfAnotherPlaceIsNotRelocalised) {
   for (const LandmarkId id : frame.landmarks) EXPECT_FALSE(id.Valid());
 }
 
+// A segment's second frame that sees only 20 of its keyframe's landmarks:
+// tracking needs 25 inliers and fails; Bootstrap poses it exactly from the
+// 20, links them and asks for a keyframe. A frame of another place is left
+// as it was.
+TEST(Bootstrap, FewLandmarksArePosedAndMadeAKeyframe) {
+  std::mt19937 rng(33);
+  const geometry::EquirectCamera cam(1024, 512);
+  Scene s = MakeScene(rng, cam);
+  const geometry::Rigid3d truth(Eigen::Quaterniond(Eigen::AngleAxisd(0.05, Eigen::Vector3d::UnitZ())),
+                                Eigen::Vector3d(0.8, 0.0, 0.0));
+  mapping::Keyframe frame = MakeFrame(s, cam, truth, 0.0, rng);
+  const size_t keep = 20;
+  frame.octaves.resize(keep);
+  frame.bearings.resize(keep);
+  frame.ranges.resize(keep);
+  frame.landmarks.resize(keep);
+  frame.descriptors = frame.descriptors.rowRange(0, static_cast<int>(keep)).clone();
+  frame.cam_from_world = geometry::Rigid3d();
+  mapping::Keyframe tracked = frame;
+  EXPECT_FALSE(Tracker(TrackerOptions{}).Track(&s.map, s.reference, 1, &tracked).ok);
+
+  const TrackResult r = Bootstrap(s.map, s.reference, RelocalisationOptions{}, 9, &frame);
+  ASSERT_TRUE(r.ok);
+  EXPECT_TRUE(r.need_keyframe);
+  EXPECT_EQ(r.inliers, 20);
+  EXPECT_LT(geometry::TranslationDistance(frame.cam_from_world, truth), 1e-6);
+  EXPECT_LT(geometry::RotationDistanceDeg(frame.cam_from_world, truth), 1e-6);
+  for (size_t i = 0; i < keep; ++i) EXPECT_EQ(frame.landmarks[i], s.ids[i]);
+
+  Scene other = MakeScene(rng, cam);
+  mapping::Keyframe elsewhere = MakeFrame(other, cam, truth, 0.0, rng);
+  const geometry::Rigid3d guess(Eigen::Quaterniond::Identity(), Eigen::Vector3d(1, 2, 3));
+  elsewhere.cam_from_world = guess;
+  EXPECT_FALSE(Bootstrap(s.map, s.reference, RelocalisationOptions{}, 9, &elsewhere).ok);
+  EXPECT_EQ(elsewhere.cam_from_world.translation, guess.translation);
+  for (const LandmarkId id : elsewhere.landmarks) EXPECT_FALSE(id.Valid());
+}
+
 TEST(RelocalisationOptions, BadValuesNameTheKey) {
   RelocalisationOptions o;
   o.inlier_px = 0;

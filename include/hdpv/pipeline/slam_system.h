@@ -71,6 +71,7 @@ struct SlamStats {
   // Lost frames that tracking.relocalisation tried, and those it posed in the
   // map (counted as tracked, not lost).
   size_t relocalisation_attempts = 0, frames_relocalised = 0;
+  size_t frames_bootstrapped = 0;  // a segment's second frame accepted by tracking::Bootstrap
   size_t segments_merged = 0;  // map segments a loop joined to the one before (loop::LoopCloser::StartSegment)
   size_t segments_rejoined = 0;  // ... that tracking joined to the map it left (tracking.relocalisation.rejoin_frames)
 };
@@ -173,6 +174,7 @@ class SlamSystem {
   // The young segment's first keyframe, the reference keyframe of the map it
   // left, and the frames left to try that map (tracking.relocalisation.rejoin_frames).
   KeyframeId young_root_, rejoin_reference_;
+  KeyframeId segment_root_;  // the current segment's first keyframe
   int rejoin_frames_left_ = 0;
   Eigen::Vector3d up_sum_ = Eigen::Vector3d::Zero();  // world up measurements so far
   int up_count_ = 0;

@@ -60,4 +60,15 @@ RelocalisationResult Relocalise(mapping::Map* map, const std::vector<KeyframeId>
                                 const Tracker& tracker, const RelocalisationOptions& options,
                                 std::uint64_t seed, int frames_since_keyframe, mapping::Keyframe* frame);
 
+// A map segment that has only its first keyframe: where few features have
+// depth (LiDAR on one side) its landmarks can be too few for tracking's
+// min_inliers from one frame to the next, and each new segment would fail
+// the same way. The frame is matched by descriptor with the keyframe's
+// landmarks, posed by P3P RANSAC and the pose optimiser, and accepted with
+// options.bootstrap_min_inliers inliers; need_keyframe is set, so that
+// triangulation with the first keyframe grows the map. On failure *frame
+// is left as it was.
+TrackResult Bootstrap(const mapping::Map& map, KeyframeId kf, const RelocalisationOptions& options,
+                      std::uint64_t seed, mapping::Keyframe* frame);
+
 }  // namespace hdpv::tracking

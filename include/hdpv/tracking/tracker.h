@@ -39,6 +39,11 @@ struct RelocalisationOptions {
   double inlier_px = 3.0;        // bearing angle of an inlier, in pixels at 1024 px width
   int min_ransac_inliers = 15;
   int min_inliers = 50;          // tracked inliers from the RANSAC pose to accept the frame
+  // A segment's second frame, when tracking against its only keyframe fails
+  // (tracking/relocaliser.h, Bootstrap): RANSAC inliers to accept it. Wrong
+  // places gather 3-7 at the 3 px gate (154 failed relocalisations in the
+  // sample's and the CI sequence's gap runs, docs/real_traits.md).
+  int bootstrap_min_inliers = 12;
 
   template <class V>
   void VisitFields(V& v) {
@@ -57,6 +62,8 @@ struct RelocalisationOptions {
     v.Field("inlier_px", inlier_px, "bearing error of a RANSAC inlier (px at 1024 width)");
     v.Field("min_ransac_inliers", min_ransac_inliers, "RANSAC inliers needed to track from its pose");
     v.Field("min_inliers", min_inliers, "tracked inliers needed to accept the relocalisation");
+    v.Field("bootstrap_min_inliers", bootstrap_min_inliers,
+            "RANSAC inliers that accept a segment's second frame against its only keyframe (0: off)");
   }
   void Check() const;
 };
