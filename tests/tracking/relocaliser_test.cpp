@@ -145,11 +145,7 @@ TEST(Bootstrap, FewLandmarksArePosedAndMadeAKeyframe) {
                                 Eigen::Vector3d(0.8, 0.0, 0.0));
   mapping::Keyframe frame = MakeFrame(s, cam, truth, 0.0, rng);
   const size_t keep = 20;
-  frame.octaves.resize(keep);
-  frame.bearings.resize(keep);
-  frame.ranges.resize(keep);
-  frame.landmarks.resize(keep);
-  frame.descriptors = frame.descriptors.rowRange(0, static_cast<int>(keep)).clone();
+  KeepFirstFeatures(&frame, keep);
   frame.cam_from_world = geometry::Rigid3d();
   mapping::Keyframe tracked = frame;
   EXPECT_FALSE(Tracker(TrackerOptions{}).Track(&s.map, s.reference, 1, &tracked).ok);

@@ -65,11 +65,7 @@ TEST(Tracker, KeyframeDecisionWaitsTheMinimumGapForTheRatioTest) {
     Scene s = MakeScene(rng, cam);
     mapping::Keyframe frame = MakeFrame(s, cam, truth, 0.0, rng);
     // Only the first `keep` features: fewer than 0.6 of the reference's 400.
-    frame.octaves.resize(keep);
-    frame.bearings.resize(keep);
-    frame.ranges.resize(keep);
-    frame.landmarks.resize(keep);
-    frame.descriptors = frame.descriptors.rowRange(0, static_cast<int>(keep)).clone();
+    KeepFirstFeatures(&frame, keep);
     frame.cam_from_world = truth;
     const TrackResult r = Tracker(TrackerOptions{}).Track(&s.map, s.reference, frames_since, &frame);
     EXPECT_TRUE(r.ok);

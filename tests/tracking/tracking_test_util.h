@@ -71,5 +71,14 @@ mapping::Keyframe MakeFrame(const Scene& s, const geometry::EquirectCamera& cam,
   return f;
 }
 
+// Only the first n features of a frame (the others never detected).
+void KeepFirstFeatures(mapping::Keyframe* f, size_t n) {
+  f->octaves.resize(n);
+  f->bearings.resize(n);
+  f->ranges.resize(n);
+  f->landmarks.resize(n);
+  f->descriptors = f->descriptors.rowRange(0, static_cast<int>(n)).clone();
+}
+
 }  // namespace
 }  // namespace hdpv::tracking
