@@ -2,10 +2,12 @@
 
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <random>
 
 #include "hdpv/core/error.h"
+#include "hdpv/core/ransac.h"
 
 namespace hdpv::loop {
 
@@ -97,8 +99,6 @@ Sim3RansacResult EstimateSim3Ransac(const std::vector<Eigen::Vector3d>& points_a
     return result;
   }
   std::mt19937_64 rng(options.seed);
-  // Uniform index from raw generator output (std distributions differ across libraries).
-  auto draw = [&](int bound) { return static_cast<int>(rng() % static_cast<std::uint64_t>(bound)); };
 
   Evaluation best;
   geometry::Sim3d best_model;
@@ -106,30 +106,21 @@ Sim3RansacResult EstimateSim3Ransac(const std::vector<Eigen::Vector3d>& points_a
   int it = 0;
   int degenerate = 0;
   for (; it < needed && it < options.max_iterations; ++it) {
-    int s[3];
-    s[0] = draw(n);
-    do s[1] = draw(n); while (s[1] == s[0]);
-    do s[2] = draw(n); while (s[2] == s[0] || s[2] == s[1]);
+    const std::array<size_t, 3> s = core::DrawTriple(rng, static_cast<size_t>(n));
     if (TriangleArea(points_a[s[0]], points_a[s[1]], points_a[s[2]]) < options.min_sample_area ||
         TriangleArea(points_b[s[0]], points_b[s[1]], points_b[s[2]]) < options.min_sample_area) {
       ++degenerate;
       continue;
     }
-    const geometry::Sim3d model = FitSim3(points_a, points_b, {s[0], s[1], s[2]}, options.estimate_scale);
+    const geometry::Sim3d model = FitSim3(points_a, points_b, {static_cast<int>(s[0]), static_cast<int>(s[1]), static_cast<int>(s[2])},
+                                          options.estimate_scale);
     if (model.scale < options.min_scale || model.scale > options.max_scale) continue;
     Evaluation ev = Evaluate(model, points_a, points_b, options);
     if (ev.count > best.count || (ev.count == best.count && ev.count > 0 && ev.sq_error_b < best.sq_error_b)) {
       best = std::move(ev);
       best_model = model;
-      // Hypotheses needed to draw one all-inlier triple with the given confidence.
-      const double w = static_cast<double>(best.count) / n;
-      const double p_all = w * w * w;
-      if (p_all >= 1.0) {
-        needed = it + 1;
-      } else if (p_all > 0) {
-        const double k = std::log(1.0 - options.confidence) / std::log(1.0 - p_all);
-        needed = static_cast<int>(std::min<double>(options.max_iterations, std::ceil(k)));
-      }
+      if (best.count > 0) needed = core::TripleSamplesNeeded(best.count, n, 1.0 - options.confidence, it + 1,
+                                                             options.max_iterations);
     }
   }
   result.iterations = it;

@@ -2,12 +2,14 @@
 
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core/eigen.hpp>
 #include <random>
 
 #include "hdpv/core/logging.h"
+#include "hdpv/core/ransac.h"
 #include "hdpv/features/matcher.h"
 #include "hdpv/optim/pose_optimizer.h"
 
@@ -98,12 +100,7 @@ AbsolutePoseResult EstimateAbsolutePoseRansac(const std::vector<Eigen::Vector3d>
   int needed = max_iterations;
   for (int it = 0; it < needed; ++it) {
     ++best.iterations;
-    // Three distinct indices; the modulo keeps the draw the same on every
-    // standard library (std::uniform_int_distribution is not specified).
-    size_t idx[3];
-    idx[0] = rng() % n;
-    do idx[1] = rng() % n; while (idx[1] == idx[0]);
-    do idx[2] = rng() % n; while (idx[2] == idx[0] || idx[2] == idx[1]);
+    const std::array<size_t, 3> idx = core::DrawTriple(rng, n);
     const Eigen::Vector3d b[3] = {bearings[idx[0]], bearings[idx[1]], bearings[idx[2]]};
     const Eigen::Vector3d p[3] = {p_in_world[idx[0]], p_in_world[idx[1]], p_in_world[idx[2]]};
     for (const geometry::Rigid3d& pose : SolveMinimal(b, p)) {
@@ -113,14 +110,7 @@ AbsolutePoseResult EstimateAbsolutePoseRansac(const std::vector<Eigen::Vector3d>
       best.cam_from_world = pose;
       best.inliers = inliers;
       // Samples for a 0.999 chance of one all-inlier sample at this ratio.
-      const double w = static_cast<double>(count) / static_cast<double>(n);
-      const double all_in = w * w * w;
-      if (all_in >= 1.0 - 1e-12) {
-        needed = it + 1;
-      } else {
-        const double k = std::log(1e-3) / std::log(1.0 - all_in);
-        needed = std::min(max_iterations, std::max(it + 1, static_cast<int>(std::ceil(k))));
-      }
+      needed = core::TripleSamplesNeeded(count, static_cast<int>(n), 1e-3, it + 1, max_iterations);
     }
   }
   if (best.num_inliers < min_inliers) return best;
