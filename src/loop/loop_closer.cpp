@@ -552,7 +552,7 @@ LoopResult LoopCloser::Process(mapping::Map* map, KeyframeId kf) {
     result.closed = true;
     result.reason.clear();
     if (v.merge_at.Valid()) {
-      for (auto& [first, merged] : segment_starts_) merged = merged || first == v.merge_at;
+      MarkSegmentJoined(v.merge_at);
       ++segments_merged_;
       result.merged = true;
     }

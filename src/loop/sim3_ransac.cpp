@@ -112,8 +112,8 @@ Sim3RansacResult EstimateSim3Ransac(const std::vector<Eigen::Vector3d>& points_a
       ++degenerate;
       continue;
     }
-    const geometry::Sim3d model = FitSim3(points_a, points_b, {static_cast<int>(s[0]), static_cast<int>(s[1]), static_cast<int>(s[2])},
-                                          options.estimate_scale);
+    const std::vector<int> sample{static_cast<int>(s[0]), static_cast<int>(s[1]), static_cast<int>(s[2])};
+    const geometry::Sim3d model = FitSim3(points_a, points_b, sample, options.estimate_scale);
     if (model.scale < options.min_scale || model.scale > options.max_scale) continue;
     Evaluation ev = Evaluate(model, points_a, points_b, options);
     if (ev.count > best.count || (ev.count == best.count && ev.count > 0 && ev.sq_error_b < best.sq_error_b)) {

@@ -206,7 +206,6 @@ void SlamSystem::SaveState(BinaryWriter* w) const {
   WriteId(w, reference_);
   w->Pod(frames_since_keyframe_);
   w->Pod(lost_in_a_row_);
-  WriteId(w, young_root_);
   WriteId(w, segment_root_);
   WriteId(w, rejoin_reference_);
   w->Pod(rejoin_frames_left_);
@@ -240,7 +239,6 @@ void SlamSystem::LoadState(BinaryReader* r) {
   reference_ = ReadId<KeyframeId>(r);
   frames_since_keyframe_ = r->Pod<int>();
   lost_in_a_row_ = r->Pod<int>();
-  young_root_ = ReadId<KeyframeId>(r);
   segment_root_ = ReadId<KeyframeId>(r);
   rejoin_reference_ = ReadId<KeyframeId>(r);
   rejoin_frames_left_ = r->Pod<int>();

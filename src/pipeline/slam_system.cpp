@@ -217,7 +217,6 @@ bool SlamSystem::Initialise(mapping::Keyframe frame, const cv::Mat& image, Frame
     // The map to try again: the one this segment leaves, or, when a young
     // segment is lost before it rejoined, the one that segment left.
     if (rejoin_frames_left_ == 0 || !map_.FindKeyframe(rejoin_reference_)) rejoin_reference_ = left;
-    young_root_ = kf;
     rejoin_frames_left_ = options_.tracking.relocalisation.rejoin_frames;
   }
   ++stats_.segments;
@@ -325,11 +324,9 @@ std::optional<tracking::TrackResult> SlamSystem::Relocalise(FrameId id, mapping:
     for (const KeyframeId kf : loop_closer_->PlaceCandidates(frame->descriptors, o.place_candidates)) add(kf);
   }
   ++stats_.relocalisation_attempts;
-  // The run's seed and the frame: the same run draws the same samples.
-  const std::uint64_t seed = (static_cast<std::uint64_t>(options_.seed) << 32) ^ id.value;
   const Eigen::Vector3d guess_centre = frame->CentreInWorld();
   const tracking::RelocalisationResult r =
-      tracking::Relocalise(&map_, candidates, tracker_, o, seed, frames_since_keyframe_, frame);
+      tracking::Relocalise(&map_, candidates, tracker_, o, FrameSeed(id, 0), frames_since_keyframe_, frame);
   if (!r.ok) {
     HDPV_LOG_INFO("frame {}: relocalisation failed: {} candidate keyframes, last {} matches ({} RANSAC inliers)",
                   id.value, r.candidates_tried, r.matches, r.ransac_inliers);
@@ -348,7 +345,7 @@ std::optional<tracking::TrackResult> SlamSystem::Relocalise(FrameId id, mapping:
 bool SlamSystem::Rejoin(const geometry::Rigid3d& predicted, FrameId id, mapping::Keyframe* frame,
                         tracking::TrackResult* tr) {
   const tracking::RelocalisationOptions& o = options_.tracking.relocalisation;
-  if (!map_.FindKeyframe(rejoin_reference_) || !map_.FindKeyframe(young_root_)) {
+  if (!map_.FindKeyframe(rejoin_reference_) || !map_.FindKeyframe(segment_root_)) {
     rejoin_frames_left_ = 0;
     return false;
   }
@@ -363,61 +360,61 @@ bool SlamSystem::Rejoin(const geometry::Rigid3d& predicted, FrameId id, mapping:
     if (!o.enabled) return false;
     std::vector<KeyframeId> candidates;
     for (const KeyframeId kf : map_.GetLocalWindow(rejoin_reference_, o.covisible_candidates + 1).keyframes) {
-      if (kf < young_root_) candidates.push_back(kf);
+      if (kf < segment_root_) candidates.push_back(kf);
     }
-    const std::uint64_t seed = (static_cast<std::uint64_t>(options_.seed) << 32) ^ id.value ^ (1ull << 31);
     probe.cam_from_world = predicted;
     const tracking::RelocalisationResult r =
-        tracking::Relocalise(&map_, candidates, tracker_, o, seed, frames_since_keyframe_, &probe);
+        tracking::Relocalise(&map_, candidates, tracker_, o, FrameSeed(id, 1ull << 31), frames_since_keyframe_,
+                             &probe);
     if (!r.ok) return false;
     old = r.track;
     old_reference = r.keyframe;
   }
-  if (!tr->ok) {
+  if (tr->ok) {
+    // The frame's pose in the young segment and in the old map differ by a
+    // change of world frame: cam_from_old_world = cam_from_young_world * V.
+    const geometry::Rigid3d young_from_old = frame->cam_from_world.Inverse() * probe.cam_from_world;
+    const geometry::Rigid3d old_from_young = young_from_old.Inverse();
+    const double young_t = map_.keyframe(segment_root_).timestamp_s;
+    for (auto it = map_.keyframes().lower_bound(segment_root_); it != map_.keyframes().end(); ++it) {
+      mapping::Keyframe& kf = map_.MutableKeyframe(it->first);
+      kf.cam_from_world = kf.cam_from_world * young_from_old;
+    }
+    std::vector<LandmarkId> young_landmarks;
+    for (const auto& [lid, lm] : map_.landmarks()) {
+      if (lm.created_by.Valid() && !(lm.created_by < segment_root_)) young_landmarks.push_back(lid);
+    }
+    for (const LandmarkId lid : young_landmarks) {
+      mapping::Landmark& lm = map_.MutableLandmark(lid);
+      lm.p_in_world = old_from_young * lm.p_in_world;
+    }
+    for (auto* stamped : {&last_, &prev_}) {
+      if (*stamped && (*stamped)->first >= young_t) (*stamped)->second = (*stamped)->second * young_from_old;
+    }
+    HDPV_LOG_INFO("frame {}: tracked again in the map left at keyframe {} ({} inliers); the segment started at "
+                  "frame {} moved onto it by {:.2f} m, {:.1f} deg",
+                  id.value, old_reference.value, old.inliers, map_.keyframe(segment_root_).frame.value,
+                  young_from_old.Inverse().translation.norm(),
+                  geometry::RotationDistanceDeg(young_from_old, geometry::Rigid3d()));
+    if (loop_closer_) loop_closer_->MarkSegmentJoined(segment_root_);
+    ++stats_.segments_rejoined;
+  } else {
     // Lost in the young segment too: nothing ties it to the old map. It is
     // left as it is (a loop may merge it later), and tracking goes on in the
     // old map, as if the new segment had not started.
     HDPV_LOG_INFO("frame {}: tracked again in the map left at keyframe {} ({} inliers); the segment started at "
                   "frame {} stays apart",
-                  id.value, old_reference.value, old.inliers, map_.keyframe(young_root_).frame.value);
-    rejoin_frames_left_ = 0;
-    reference_ = old_reference;
-    *frame = std::move(probe);
-    *tr = old;
-    return true;
+                  id.value, old_reference.value, old.inliers, map_.keyframe(segment_root_).frame.value);
   }
-  // The frame's pose in the young segment and in the old map differ by a
-  // change of world frame: cam_from_old_world = cam_from_young_world * V.
-  const geometry::Rigid3d young_from_old = frame->cam_from_world.Inverse() * probe.cam_from_world;
-  const geometry::Rigid3d old_from_young = young_from_old.Inverse();
-  const double young_t = map_.keyframe(young_root_).timestamp_s;
-  for (auto it = map_.keyframes().lower_bound(young_root_); it != map_.keyframes().end(); ++it) {
-    mapping::Keyframe& kf = map_.MutableKeyframe(it->first);
-    kf.cam_from_world = kf.cam_from_world * young_from_old;
-  }
-  std::vector<LandmarkId> young_landmarks;
-  for (const auto& [lid, lm] : map_.landmarks()) {
-    if (lm.created_by.Valid() && !(lm.created_by < young_root_)) young_landmarks.push_back(lid);
-  }
-  for (const LandmarkId lid : young_landmarks) {
-    mapping::Landmark& lm = map_.MutableLandmark(lid);
-    lm.p_in_world = old_from_young * lm.p_in_world;
-  }
-  for (auto* stamped : {&last_, &prev_}) {
-    if (*stamped && (*stamped)->first >= young_t) (*stamped)->second = (*stamped)->second * young_from_old;
-  }
-  HDPV_LOG_INFO("frame {}: tracked again in the map left at keyframe {} ({} inliers); the segment started at frame "
-                "{} moved onto it by {:.2f} m, {:.1f} deg",
-                id.value, old_reference.value, old.inliers, map_.keyframe(young_root_).frame.value,
-                young_from_old.Inverse().translation.norm(),
-                geometry::RotationDistanceDeg(young_from_old, geometry::Rigid3d()));
-  if (loop_closer_) loop_closer_->MarkSegmentJoined(young_root_);
-  ++stats_.segments_rejoined;
   rejoin_frames_left_ = 0;
   reference_ = old_reference;
   *frame = std::move(probe);
   *tr = old;
   return true;
+}
+
+std::uint64_t SlamSystem::FrameSeed(FrameId id, std::uint64_t use) const {
+  return (static_cast<std::uint64_t>(options_.seed) << 32) ^ id.value ^ use;
 }
 
 void SlamSystem::SkipFrame(size_t index, double timestamp_s) {
@@ -466,16 +463,16 @@ void SlamSystem::ProcessFrame(PreparedFrame prepared) {
       HDPV_LOG_INFO("frame {}: tracked from the per-frame motion guess ({} inliers{})", frame.index,
                     tr.inliers, tr.competing_guess_won ? ", more than the constant-velocity guess" : "");
     }
-    if (!tr.ok && options_.tracking.relocalisation.enabled) {
+    const tracking::RelocalisationOptions& reloc = options_.tracking.relocalisation;
+    if (!tr.ok && reloc.enabled) {
       if (const std::optional<tracking::TrackResult> relocalised = Relocalise(record.id, &current)) tr = *relocalised;
     }
-    const tracking::RelocalisationOptions& ro = options_.tracking.relocalisation;
-    if (!tr.ok && ro.enabled && ro.bootstrap_min_inliers > 0 && reference_ == segment_root_ &&
+    if (!tr.ok && reloc.enabled && reloc.bootstrap_min_inliers > 0 && reference_ == segment_root_ &&
         map_.keyframes().rbegin()->first == segment_root_) {
       // The segment has only its first keyframe: too few landmarks, perhaps,
       // for tracking's min_inliers (one-sided LiDAR).
-      const std::uint64_t seed = (static_cast<std::uint64_t>(options_.seed) << 32) ^ record.id.value ^ (1ull << 30);
-      const tracking::TrackResult b = tracking::Bootstrap(map_, segment_root_, ro, seed, &current);
+      const tracking::TrackResult b =
+          tracking::Bootstrap(map_, segment_root_, reloc, FrameSeed(record.id, 1ull << 30), &current);
       if (b.ok) {
         HDPV_LOG_INFO("frame {}: posed against the segment's only keyframe by P3P RANSAC ({} of {} matches); made a "
                       "keyframe",
@@ -498,7 +495,6 @@ void SlamSystem::ProcessFrame(PreparedFrame prepared) {
       HDPV_LOG_INFO("frame {}: tracked from a guess yawed by {:.0f} deg ({} inliers)", frame.index,
                     tr.recovery_yaw_deg, tr.inliers);
     }
-    const tracking::RelocalisationOptions& reloc = options_.tracking.relocalisation;
     if (!tr.ok) {
       ++stats_.frames_lost;
       ++lost_in_a_row_;

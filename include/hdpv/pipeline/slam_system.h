@@ -148,7 +148,7 @@ class SlamSystem {
   // (the reference keyframe, its covisible ones, place recognition's). On
   // success *frame is tracked and reference_ is the keyframe it matched.
   std::optional<tracking::TrackResult> Relocalise(FrameId id, mapping::Keyframe* frame);
-  // A new segment is young (rejoin_frames_left_ > 0): *frame is tracked (and
+  // The segment is young (rejoin_frames_left_ > 0): *frame is tracked (and
   // relocalised) in the map the segment left from `predicted`. On success
   // *frame and *tr are the old map's tracking and true is returned; when *tr
   // says the frame was tracked in the young segment too, the segment moves
@@ -171,11 +171,13 @@ class SlamSystem {
   KeyframeId reference_;
   int frames_since_keyframe_ = 0;
   int lost_in_a_row_ = 0;  // consecutive lost frames since the last tracked one
-  // The young segment's first keyframe, the reference keyframe of the map it
-  // left, and the frames left to try that map (tracking.relocalisation.rejoin_frames).
-  KeyframeId young_root_, rejoin_reference_;
   KeyframeId segment_root_;  // the current segment's first keyframe
+  // While a new segment is young: the reference keyframe of the map it left
+  // and the frames left to try that map (tracking.relocalisation.rejoin_frames).
+  KeyframeId rejoin_reference_;
   int rejoin_frames_left_ = 0;
+  // Seeds a frame's RANSAC: the run's seed, the frame and which use.
+  std::uint64_t FrameSeed(FrameId id, std::uint64_t use) const;
   Eigen::Vector3d up_sum_ = Eigen::Vector3d::Zero();  // world up measurements so far
   int up_count_ = 0;
   bool initialised_ = false;
