@@ -126,14 +126,16 @@ struct FeatureErrors {
 void PrintFeatures(std::ostream& os, const char* name, const FeatureErrors& f) {
   const depth::DepthErrorStats s = f.sums.Stats();
   os << std::fixed << std::setprecision(3) << name << ": MAE " << s.mae_m << " m, AbsRel " << s.absrel
-     << ", > 5 % off: " << std::setprecision(1) << 100.0 * f.GrossShare() << " % (" << s.pixels
+     << ", bias " << std::showpos << 100.0 * s.relbias << std::noshowpos
+     << " %, > 5 % off: " << std::setprecision(1) << 100.0 * f.GrossShare() << " % (" << s.pixels
      << " features)\n"
      << std::setprecision(3);
 }
 
 void Print(std::ostream& os, const char* name, const depth::DepthErrorStats& s) {
   os << std::fixed << std::setprecision(3) << name << ": MAE " << s.mae_m << " m, RMSE " << s.rmse_m
-     << " m, AbsRel " << s.absrel << ", delta<1.25 " << s.delta1 << " (" << s.pixels << " px)\n";
+     << " m, AbsRel " << s.absrel << ", bias " << std::showpos << 100.0 * s.relbias << std::noshowpos
+     << " %, delta<1.25 " << s.delta1 << " (" << s.pixels << " px)\n";
 }
 
 struct DepthToolArgs {
@@ -141,6 +143,7 @@ struct DepthToolArgs {
   depth::PanoDarsOptions pd;
   depth::InterpolationOptions interp;
   int band_px = 8;
+  int extra_scans = 0;
   bool gt_motion = true;
   std::vector<std::string> sets;
   // Which PanoDARS flags the command line gave: they win over --set.
@@ -164,6 +167,9 @@ std::optional<int> ParseArgs(int argc, char** argv, DepthToolArgs* args) {
   app.add_option("--pso-iterations", a.pd.pso.iterations, "PSO iterations");
   app.add_option("--frames", a.frames, "A:B[:STEP], frame indices, B inclusive (default all)");
   app.add_option("--band-px", a.band_px, "width of the band around OR_t that is also scored (pixels)");
+  app.add_option("--extra-scans", a.extra_scans,
+                 "also project this many previous and next scans (dataset.extra_scans)")
+      ->check(CLI::Range(0, 16));
   app.add_option("--gt-motion", a.gt_motion, "move each scan to the image time with the ground-truth poses");
   app.add_option("--json", a.json_path, "write the summary as JSON");
   app.add_option("--png-dir", a.png_dir, "write colour-mapped depth strips per frame");
@@ -219,6 +225,7 @@ Sequence OpenSequence(const DepthToolArgs& args) {
   const FrameRange range = ParseFrames(args.frames);
   io::DatasetOptions dopt;
   dopt.path = args.dataset_dir;
+  dopt.extra_scans = args.extra_scans;
   io::YutoDataset dataset = io::YutoDataset::Open(dopt);
   std::vector<double> ts = dataset.Timestamps();
   std::vector<geometry::Rigid3d> poses = dataset.GroundTruthPoses();
@@ -500,12 +507,14 @@ void WriteJson(const DepthToolArgs& args, const DepthTally& t) {
     os << std::setprecision(6) << "{\n  \"method\": \"" << args.method
        << "\",\n  \"stages\": " << (args.panodars() ? args.pd.stages : 0) << ",\n  \"frames\": " << t.n
        << ",\n  \"mae_m\": " << s.mae_m << ",\n  \"rmse_m\": " << s.rmse_m << ",\n  \"absrel\": " << s.absrel
-       << ",\n  \"delta1\": " << s.delta1 << ",\n  \"or_pixels_per_frame\": " << t.or_pixels / fn
+       << ",\n  \"relbias\": " << s.relbias << ",\n  \"delta1\": " << s.delta1
+       << ",\n  \"or_pixels_per_frame\": " << t.or_pixels / fn
        << ",\n  \"features_with_depth\": " << t.features_with_depth / fn
        << ",\n  \"features_per_frame\": " << t.features_total / fn
        << ",\n  \"features_only_this_method\": " << t.features_only_method / fn
        << ",\n  \"features_only_interp\": " << t.features_only_interp / fn
        << ",\n  \"feature_depth_mae_m\": " << t.feat_err.sums.Stats().mae_m
+       << ",\n  \"feature_depth_relbias\": " << t.feat_err.sums.Stats().relbias
        << ",\n  \"feature_depth_gross_share\": " << t.feat_err.GrossShare()
        << ",\n  \"ms_per_frame\": " << t.ms / fn << ",\n  \"network_ms\": " << t.net_ms / fn
        << ",\n  \"stage1_ms\": " << t.s1_ms / fn << ",\n  \"stage2_ms\": " << t.s2_ms / fn

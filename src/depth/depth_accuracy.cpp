@@ -12,6 +12,7 @@ void DepthErrorSums::Add(double est_m, double gt_m) {
   abs_ += e;
   sq_ += e * e;
   rel_ += e / gt_m;
+  signed_rel_ += (est_m - gt_m) / gt_m;
   if (std::max(est_m / gt_m, gt_m / est_m) < 1.25) ++d1_;
 }
 
@@ -20,6 +21,7 @@ void DepthErrorSums::Merge(const DepthErrorSums& o) {
   abs_ += o.abs_;
   sq_ += o.sq_;
   rel_ += o.rel_;
+  signed_rel_ += o.signed_rel_;
   d1_ += o.d1_;
 }
 
@@ -31,6 +33,7 @@ DepthErrorStats DepthErrorSums::Stats() const {
   s.mae_m = abs_ / n;
   s.rmse_m = std::sqrt(sq_ / n);
   s.absrel = rel_ / n;
+  s.relbias = signed_rel_ / n;
   s.delta1 = static_cast<double>(d1_) / n;
   return s;
 }

@@ -36,6 +36,7 @@ TEST(EvaluateDepth, KnownErrorsInsideAndInTheBand) {
   EXPECT_NEAR(in.mae_m, 1.0, 1e-9);
   EXPECT_NEAR(in.rmse_m, 1.0, 1e-9);
   EXPECT_NEAR(in.absrel, 0.1, 1e-9);
+  EXPECT_NEAR(in.relbias, 0.1, 1e-9);
   EXPECT_NEAR(in.delta1, 1.0, 1e-12);
   EXPECT_EQ(acc.band_gt_pixels, 600u);
   const DepthErrorStats band = acc.band.Stats();
@@ -67,7 +68,19 @@ TEST(DepthErrorSums, MergeEqualsPooled) {
   EXPECT_DOUBLE_EQ(a.Stats().rmse_m, all.Stats().rmse_m);
   EXPECT_DOUBLE_EQ(a.Stats().mae_m, (1.0 + 0.5 + 6.0) / 3);
   EXPECT_DOUBLE_EQ(a.Stats().delta1, 1.0 / 3);
+  EXPECT_DOUBLE_EQ(a.Stats().relbias, all.Stats().relbias);
   EXPECT_EQ(DepthErrorSums().Stats().pixels, 0u);
+}
+
+// A bias is signed: errors of both signs cancel in it, not in AbsRel.
+TEST(DepthErrorSums, BiasIsSignedAbsRelIsNot) {
+  DepthErrorSums s;
+  s.Add(11.0, 10.0);
+  s.Add(18.0, 20.0);
+  EXPECT_NEAR(s.Stats().absrel, (0.1 + 0.1) / 2, 1e-12);
+  EXPECT_NEAR(s.Stats().relbias, (0.1 - 0.1) / 2, 1e-12);
+  s.Add(9.0, 10.0);
+  EXPECT_NEAR(s.Stats().relbias, -0.1 / 3, 1e-12);
 }
 
 TEST(SampleDepth, BilinearInsideNearestAtTheEdgeZeroOutside) {

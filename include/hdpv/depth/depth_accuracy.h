@@ -14,6 +14,8 @@ struct DepthErrorStats {
   double mae_m = 0;
   double rmse_m = 0;
   double absrel = 0;  // mean |est - gt| / gt
+  // mean (est - gt) / gt: a depth bias, which the map inherits as a scale error
+  double relbias = 0;
   double delta1 = 0;  // fraction with max(est/gt, gt/est) < 1.25
 };
 
@@ -27,7 +29,7 @@ class DepthErrorSums {
 
  private:
   size_t n_ = 0;
-  double abs_ = 0, sq_ = 0, rel_ = 0;
+  double abs_ = 0, sq_ = 0, rel_ = 0, signed_rel_ = 0;
   size_t d1_ = 0;
 };
 
