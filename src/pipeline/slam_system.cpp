@@ -471,12 +471,18 @@ void SlamSystem::ProcessFrame(PreparedFrame prepared) {
         map_.keyframes().rbegin()->first == segment_root_) {
       // The segment has only its first keyframe: too few landmarks, perhaps,
       // for tracking's min_inliers (one-sided LiDAR).
-      const tracking::TrackResult b =
+      tracking::TrackResult b =
           tracking::Bootstrap(map_, segment_root_, reloc, FrameSeed(record.id, 1ull << 30), &current);
+      const char* how = "P3P RANSAC on its landmarks";
+      if (!b.ok) {
+        // Too few of its landmarks found again: all the features' matches.
+        b = tracking::TwoViewBootstrap(map_, segment_root_, reloc, FrameSeed(record.id, 3ull << 30), &current);
+        how = "the essential matrix of all feature matches";
+      }
       if (b.ok) {
-        HDPV_LOG_INFO("frame {}: posed against the segment's only keyframe by P3P RANSAC ({} of {} matches); made a "
+        HDPV_LOG_INFO("frame {}: posed against the segment's only keyframe by {} ({} of {} matches); made a "
                       "keyframe",
-                      frame.index, b.inliers, b.matches);
+                      frame.index, how, b.inliers, b.matches);
         ++stats_.frames_bootstrapped;
         tr = b;
       }

@@ -30,6 +30,13 @@ void RelocalisationOptions::Check() const {
   CheckOption(min_inliers >= 1, "min_inliers", "must be >= 1");
   CheckOption(bootstrap_min_inliers == 0 || bootstrap_min_inliers >= 6, "bootstrap_min_inliers",
               "must be 0 (off) or >= 6");
+  CheckOption(two_view_min_inliers == 0 || two_view_min_inliers >= 8, "two_view_min_inliers",
+              "must be 0 (off) or >= 8");
+  CheckOption(two_view_ransac_iterations >= 1, "two_view_ransac_iterations", "must be >= 1");
+  CheckOption(two_view_min_depth_points >= 1, "two_view_min_depth_points", "must be >= 1");
+  CheckOption(two_view_min_parallax_deg >= 0 && two_view_min_parallax_deg < 90, "two_view_min_parallax_deg",
+              "must be in [0, 90)");
+  CheckOption(two_view_max_scale_spread > 0, "two_view_max_scale_spread", "must be > 0");
 }
 
 namespace {

@@ -1,11 +1,13 @@
 #pragma once
-// Pieces shared by the project's RANSAC loops over minimal triples (Sim(3)
-// from three 3D-3D pairs, P3P from three bearing-point pairs).
+// Pieces shared by the project's RANSAC loops over minimal samples (Sim(3)
+// from three 3D-3D pairs, P3P from three bearing-point pairs, the essential
+// matrix from eight bearing pairs).
 #include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <vector>
 
 namespace hdpv::core {
 
@@ -21,17 +23,36 @@ std::array<std::size_t, 3> DrawTriple(Rng& rng, std::size_t n) {
   return s;
 }
 
+// k distinct indices in [0, n), n >= k, drawn as DrawTriple draws three.
+template <class Rng>
+std::vector<std::size_t> DrawDistinct(Rng& rng, std::size_t n, std::size_t k) {
+  std::vector<std::size_t> s(k);
+  for (std::size_t i = 0; i < k; ++i) {
+    const auto drawn = s.begin() + static_cast<std::ptrdiff_t>(i);
+    do s[i] = static_cast<std::size_t>(rng() % static_cast<std::uint64_t>(n));
+    while (std::find(s.begin(), drawn, s[i]) != drawn);
+  }
+  return s;
+}
+
+// Hypotheses needed, in all, to draw one all-inlier sample of sample_size,
+// as TripleSamplesNeeded below for three.
+inline int SamplesNeeded(int inliers, int n, int sample_size, double miss, int drawn, int max_iterations) {
+  const double w = static_cast<double>(inliers) / static_cast<double>(n);
+  double all_in = w;
+  for (int i = 1; i < sample_size; ++i) all_in *= w;
+  if (all_in >= 1.0) return drawn;
+  if (all_in <= 0.0) return max_iterations;
+  const double k = std::log(miss) / std::log(1.0 - all_in);
+  return static_cast<int>(std::min<double>(max_iterations, std::max<double>(drawn, std::ceil(k))));
+}
+
 // Hypotheses needed, in all, to draw one all-inlier triple but for a
 // chance of `miss` (1 - confidence) when the best hypothesis so far has
 // `inliers` of n, and `drawn` have been drawn: at least drawn (stop now), at
 // most max_iterations.
 inline int TripleSamplesNeeded(int inliers, int n, double miss, int drawn, int max_iterations) {
-  const double w = static_cast<double>(inliers) / static_cast<double>(n);
-  const double all_in = w * w * w;
-  if (all_in >= 1.0) return drawn;
-  if (all_in <= 0.0) return max_iterations;
-  const double k = std::log(miss) / std::log(1.0 - all_in);
-  return static_cast<int>(std::min<double>(max_iterations, std::max<double>(drawn, std::ceil(k))));
+  return SamplesNeeded(inliers, n, 3, miss, drawn, max_iterations);
 }
 
 }  // namespace hdpv::core

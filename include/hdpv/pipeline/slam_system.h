@@ -16,6 +16,7 @@
 #include "hdpv/pipeline/frame_snapshot.h"
 #include "hdpv/pipeline/options.h"
 #include "hdpv/tracking/relocaliser.h"
+#include "hdpv/tracking/two_view.h"
 #include "hdpv/tracking/tracker.h"
 
 namespace hdpv::pipeline {

@@ -44,6 +44,17 @@ struct RelocalisationOptions {
   // places gather 3-7 at the 3 px gate (154 failed relocalisations in the
   // sample's and the CI sequence's gap runs, docs/real_traits.md).
   int bootstrap_min_inliers = 12;
+  // When that fails too, the frame is posed against the keyframe from all
+  // their feature matches (tracking/two_view.h, TwoViewBootstrap): the
+  // essential matrix's inliers needed (0: off), its RANSAC samples at most,
+  // ranges (LiDAR, either view) of inliers triangulated with at least this
+  // parallax needed for the baseline's length, and the largest median
+  // relative deviation of their ratios from the median.
+  int two_view_min_inliers = 100;
+  int two_view_ransac_iterations = 1000;
+  int two_view_min_depth_points = 10;
+  double two_view_min_parallax_deg = 1.0;
+  double two_view_max_scale_spread = 0.1;
 
   template <class V>
   void VisitFields(V& v) {
@@ -64,6 +75,17 @@ struct RelocalisationOptions {
     v.Field("min_inliers", min_inliers, "tracked inliers needed to accept the relocalisation");
     v.Field("bootstrap_min_inliers", bootstrap_min_inliers,
             "RANSAC inliers that accept a segment's second frame against its only keyframe (0: off)");
+    v.Field("two_view_min_inliers", two_view_min_inliers,
+            "essential-matrix inliers that pose a segment's second frame from all its feature matches with "
+            "the only keyframe when P3P fails (0: off)");
+    v.Field("two_view_ransac_iterations", two_view_ransac_iterations,
+            "largest number of eight-point RANSAC samples");
+    v.Field("two_view_min_depth_points", two_view_min_depth_points,
+            "inlier ranges (LiDAR, either view) needed for the two-view baseline's length");
+    v.Field("two_view_min_parallax_deg", two_view_min_parallax_deg,
+            "parallax of an inlier whose range counts for the baseline's length (deg)");
+    v.Field("two_view_max_scale_spread", two_view_max_scale_spread,
+            "largest median relative deviation of the baseline-length ratios");
   }
   void Check() const;
 };
