@@ -33,7 +33,7 @@ void DatasetOptions::Check() const {
 
 struct YutoDataset::Impl {
   DatasetOptions options;
-  fs::path root, images, depth_dir, gt_file;
+  fs::path root, images, depth_dir, moving_dir, gt_file;
   YutoCalibration calibration;
   geometry::Rigid3d cam_from_lidar;
   OpkConvention opk = OpkConvention::kRxRyRz;
@@ -147,6 +147,7 @@ YutoDataset YutoDataset::Open(const DatasetOptions& options) {
   const fs::path lidar = d->root / options.lidar_dir;
   core::RequireDirectory(lidar, "LiDAR folder (dataset.lidar_dir)");
   d->depth_dir = d->root / "depth_gt";
+  d->moving_dir = d->root / "moving_gt";
 
   const fs::path lcp = options.lcp.empty() ? FindCalibrationFile(d->root, "lcp") : Below(d->root, options.lcp);
   const fs::path ccp = options.ccp.empty() ? FindCalibrationFile(d->root, "ccp") : Below(d->root, options.ccp);
@@ -306,6 +307,13 @@ std::optional<Frame> YutoDataset::Load(size_t i, std::string* error) const {
     f.depth_gt = ReadDepthPng(depth);
     if (f.depth_gt.size() != f.image.size())
       throw InputError(depth.string() + ": depth size differs from its panorama " + img_path.string());
+  }
+  const fs::path moving = impl_->moving_dir / (r.stem + ".png");
+  if (fs::is_regular_file(moving)) {
+    f.moving_gt = cv::imread(moving.string(), cv::IMREAD_GRAYSCALE);
+    if (f.moving_gt.empty()) throw InputError(moving.string() + ": cannot read or decode the moving-object mask");
+    if (f.moving_gt.size() != f.image.size())
+      throw InputError(moving.string() + ": mask size differs from its panorama " + img_path.string());
   }
   return f;
 }

@@ -437,6 +437,20 @@ struct RunFacts {
   const BadInputLog& bad_input;
 };
 
+// Only for sequences with moving_gt/ (simulated traffic): what of the moving
+// objects reached tracking and the map.
+std::string MovingObjectsJson(const SlamSystem& slam) {
+  const MovingObjectStats& m = slam.stats().moving;
+  if (m.frames == 0) return "";
+  std::ostringstream j;
+  j << ",\n  \"moving_objects\": {\"frames\": " << m.frames << ", \"features\": " << m.features
+    << ", \"features_with_range\": " << m.ranges << ", \"inliers\": " << m.inliers
+    << ", \"inlier_share\": " << Num(m.all_inliers ? static_cast<double>(m.inliers) / m.all_inliers : 0.0)
+    << ", \"lidar_returns\": " << m.lidar_returns << ", \"landmarks_created\": " << m.landmarks_created
+    << ", \"landmarks_in_map\": " << slam.MovingLandmarksInMap() << "}";
+  return j.str();
+}
+
 std::string MetricsJson(const RunFacts& f, const RunSummary& summary, const RunEvaluation& e) {
   const SlamOptions& options = f.options;
   const SlamStats& st = f.slam.stats();
@@ -456,6 +470,7 @@ std::string MetricsJson(const RunFacts& f, const RunSummary& summary, const RunE
        << ",\n  \"relocalisation\": {\"attempts\": " << st.relocalisation_attempts
        << ", \"frames_relocalised\": " << st.frames_relocalised
        << ", \"frames_bootstrapped\": " << st.frames_bootstrapped << "}"
+       << MovingObjectsJson(f.slam)
        << ",\n  \"keyframes\": " << summary.keyframes
        << ",\n  \"keyframes_culled\": " << st.keyframes_culled
        << ",\n  \"map_points\": " << summary.map_points
@@ -603,6 +618,14 @@ std::string ReportHtml(const RunFacts& f, const RunSummary& summary, const RunEv
        std::to_string(f.bad_input.size())},
       {"wall time (s), fps", Num(summary.wall_s, 4) + ", " + Num(summary.fps, 4)},
       {"peak memory (MB)", Num(PeakRssMb(), 4)}};
+  if (const MovingObjectStats& mv = st.moving; mv.frames > 0) {
+    rin.metrics.push_back(
+        {"on moving cars and pedestrians (moving_gt): features / pose inliers (share of all) / landmarks made / "
+         "in the map",
+         std::to_string(mv.features) + " / " + std::to_string(mv.inliers) + " (" +
+             Num(mv.all_inliers ? static_cast<double>(mv.inliers) / mv.all_inliers : 0.0, 3) + ") / " +
+             std::to_string(mv.landmarks_created) + " / " + std::to_string(f.slam.MovingLandmarksInMap())});
+  }
   rin.stage_ms = f.stage_ms;
   rin.config_yaml = config_yaml;
   if (f.ego) {

@@ -147,7 +147,7 @@ FrameSnapshot ReadSnapshot(BinaryReader* r) {
 
 // SlamStats is counters and times only, each listed here; the size check
 // stops a field added to it without a line here.
-static_assert(sizeof(SlamStats) == 6 * 8 + 6 * 8 + 7 * 8 + 7 * 8 + 3 * 8 + 2 * 4 + 2 * 8 + 4 * 8 + 5 * 8,
+static_assert(sizeof(SlamStats) == 6 * 8 + 6 * 8 + 7 * 8 + 7 * 8 + 3 * 8 + 2 * 4 + 2 * 8 + 4 * 8 + 5 * 8 + 7 * 8,
               "a field was added to SlamStats: add it to VisitStats");
 template <class S, class F>
 void VisitStats(S& s, F&& f) {
@@ -168,6 +168,10 @@ void VisitStats(S& s, F&& f) {
   for (size_t* v : {&s.tracking_rejected, &s.landmarks_culled, &s.lidar_on_mask, &s.keyframes_culled,
                     &s.relocalisation_attempts, &s.frames_relocalised, &s.frames_bootstrapped, &s.segments_merged,
                     &s.segments_rejoined})
+    f(*v);
+  MovingObjectStats& mv = s.moving;
+  for (size_t* v : {&mv.frames, &mv.features, &mv.ranges, &mv.inliers, &mv.all_inliers, &mv.lidar_returns,
+                    &mv.landmarks_created})
     f(*v);
 }
 
@@ -191,6 +195,7 @@ void SlamSystem::SaveState(BinaryWriter* w) const {
   w->Bool(loop_closer_ != nullptr);
   if (loop_closer_) loop_closer_->SaveState(w);
   mapping::WriteIds(w, recent_landmarks_);
+  mapping::WriteIds(w, moving_landmarks_);
   w->Size(records_.size());
   for (const FrameRecord& f : records_) WriteRecord(w, f);
   w->Size(loop_records_.size());
@@ -225,6 +230,7 @@ void SlamSystem::LoadState(BinaryReader* r) {
             (loop_closer_ ? "on" : "off"));
   if (loop_closer_) loop_closer_->LoadState(r);
   recent_landmarks_ = mapping::ReadIds<LandmarkId>(r);
+  moving_landmarks_ = mapping::ReadIds<LandmarkId>(r);
   records_.resize(r->Size(1));
   for (FrameRecord& f : records_) f = ReadRecord(r);
   loop_records_.resize(r->Size(1));

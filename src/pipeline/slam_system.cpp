@@ -89,6 +89,10 @@ mapping::Keyframe SlamSystem::MakeFrame(const io::Frame& frame, features::FrameF
     stats_.lidar_on_mask +=
         depth::DropMaskedSamples(extractor_.Mask(camera.width(), camera.height()), &sparse);
   }
+  if (!moving_.empty() && moving_.size() == sparse.range.size()) {
+    stats_.moving.lidar_returns +=
+        static_cast<size_t>(cv::countNonZero((sparse.range > 0) & (moving_ != 0)));
+  }
   depth::DenseDepth dense = densifier_->Densify(frame.image, sparse);
   if (options_.depth.ground_truth_depth) {
     if (frame.depth_gt.empty())
@@ -205,6 +209,7 @@ bool SlamSystem::Initialise(mapping::Keyframe frame, const cv::Mat& image, Frame
     return refuse(created.size(), "landmarks from depth");
   }
   MeasureUp(image, &map_.MutableKeyframe(kf));
+  CountMovingLandmarks(kf, created);
   stats_.landmarks_from_depth += created.size();
   recent_landmarks_.insert(recent_landmarks_.end(), created.begin(), created.end());
   const KeyframeId left = reference_;  // the map this segment leaves (when there was one)
@@ -247,6 +252,8 @@ void SlamSystem::InsertKeyframe(mapping::Keyframe frame, FrameRecord* record) {
   const auto triangulated = mapping::CreateLandmarksByTriangulation(map_, kf, options_.mapping.points);
   stats_.mapping_ms.triangulation += sw.ElapsedMs();
   sw.Reset();
+  CountMovingLandmarks(kf, from_depth);
+  CountMovingLandmarks(kf, triangulated);
   stats_.landmarks_from_depth += from_depth.size();
   stats_.landmarks_triangulated += triangulated.size();
   recent_landmarks_.insert(recent_landmarks_.end(), from_depth.begin(), from_depth.end());
@@ -426,12 +433,50 @@ void SlamSystem::SkipFrame(size_t index, double timestamp_s) {
   ++stats_.frames_skipped;
 }
 
+bool SlamSystem::OnMoving(const mapping::Keyframe& f, int i) const {
+  const Eigen::Vector2d uv = f.Uv(i);
+  return moving_.at<std::uint8_t>(f.camera.Row(uv.y()), f.camera.Col(uv.x())) != 0;
+}
+
+void SlamSystem::CountMovingFeatures(const mapping::Keyframe& tracked) {
+  if (moving_.empty()) return;
+  MovingObjectStats& m = stats_.moving;
+  ++m.frames;
+  for (int i = 0; i < tracked.NumFeatures(); ++i) {
+    const bool inlier = tracked.landmarks[static_cast<size_t>(i)].Valid();
+    m.all_inliers += inlier;
+    if (!OnMoving(tracked, i)) continue;
+    ++m.features;
+    m.ranges += tracked.ranges[static_cast<size_t>(i)] > 0;
+    m.inliers += inlier;
+  }
+}
+
+void SlamSystem::CountMovingLandmarks(KeyframeId kf, const std::vector<LandmarkId>& created) {
+  if (moving_.empty()) return;
+  const mapping::Keyframe& k = map_.keyframe(kf);
+  for (const LandmarkId id : created) {
+    for (const mapping::Observation& o : map_.landmark(id).observations) {
+      if (o.keyframe != kf || !OnMoving(k, o.feature)) continue;
+      ++stats_.moving.landmarks_created;
+      moving_landmarks_.push_back(id);
+      break;
+    }
+  }
+}
+
+size_t SlamSystem::MovingLandmarksInMap() const {
+  return static_cast<size_t>(std::count_if(moving_landmarks_.begin(), moving_landmarks_.end(),
+                                           [&](LandmarkId id) { return map_.FindLandmark(id) != nullptr; }));
+}
+
 void SlamSystem::ProcessFrame(PreparedFrame prepared) {
   const io::Frame& frame = prepared.frame;
   StageTimes times;
   times.load = prepared.load_ms;
   times.features = prepared.features_ms;
   ++stats_.frames;
+  moving_ = frame.moving_gt;
   FrameRecord record;
   record.id = FrameId(static_cast<FrameId::value_type>(frame.index));
   record.timestamp_s = frame.timestamp_s;
@@ -528,6 +573,7 @@ void SlamSystem::ProcessFrame(PreparedFrame prepared) {
     } else {
       lost_in_a_row_ = 0;
       record.cam_from_world = current.cam_from_world;
+      CountMovingFeatures(current);
       sw.Reset();
       std::vector<tracking::AssociationFeature> assoc(current.NumFeatures());
       for (int i = 0; i < current.NumFeatures(); ++i) {

@@ -129,8 +129,9 @@ struct Renderer::Impl {
   // Linear radiance seen along d from o; depth = hit distance (0: sky);
   // drift: CloudDrift of the frame's time.
   Vector3f Trace(const Vector3f& o, const Vector3f& d, float pixel_angle, const Eigen::Vector2f& drift,
-                 float* depth) const {
+                 float* depth, bool* agent = nullptr) const {
     const Hit h = Cast(o, d, std::numeric_limits<float>::infinity(), true, &frame_agents);
+    if (agent) *agent = h.hit && h.agent >= 0;
     if (!h.hit) {
       *depth = 0;
       return detail::SkyColor(textures, d, sun_dir, o, drift, cloud_height);
@@ -326,7 +327,7 @@ Renderer::~Renderer() {
 const Traffic* Renderer::traffic() const { return impl_->traffic.get(); }
 
 void Renderer::RenderPanorama(const geometry::Rigid3d& world_from_cam, const FrameLook& look, cv::Mat* bgr,
-                              cv::Mat* depth) const {
+                              cv::Mat* depth, cv::Mat* moving) const {
   const auto frame_lock = impl_->BeginFrame(look.time_s, world_from_cam.translation);
   const int w = options_.camera.width, h = options_.camera.height;
   const geometry::EquirectCamera cam(w, h);
@@ -353,6 +354,7 @@ void Renderer::RenderPanorama(const geometry::Rigid3d& world_from_cam, const Fra
     const Eigen::Vector3d b = cam.Unproject(Eigen::Vector2d(0.5, y + 0.5));
     row_sc[y] = Eigen::Vector2d(Eigen::Vector2d(b.x(), b.y()).norm(), b.z());
   }
+  if (moving) moving->create(h, w, CV_8U);
   thread_local cv::Mat ego_buffer;  // 255: the pixel shows the ego vehicle or the black band
   cv::Mat& ego = ego_buffer;
   const bool has_ego = !impl_->ego.part.empty();
@@ -366,14 +368,17 @@ void Renderer::RenderPanorama(const geometry::Rigid3d& world_from_cam, const Fra
       cv::Vec3f* lin = linear.ptr<cv::Vec3f>(y);
       float* dp = dep.ptr<float>(y);
       const std::uint8_t* eg = ego.ptr<std::uint8_t>(y);
+      std::uint8_t* mv = moving ? moving->ptr<std::uint8_t>(y) : nullptr;
       for (int x = 0; x < w; ++x) {
         const Eigen::Vector3d b(row_sc[y].x() * col_cs[x].x(), row_sc[y].x() * col_cs[x].y(), row_sc[y].y());
         const Vector3f d = (rot * b.cast<float>()).normalized();
         float t = 0;
+        bool agent = false;
         const Vector3f c = eg[x] ? impl_->ShadeEgo(x, y, rot, o, d, pixel_angle, drift)
-                                 : impl_->Trace(o, d, pixel_angle, drift, &t);
+                                 : impl_->Trace(o, d, pixel_angle, drift, &t, &agent);
         lin[x] = cv::Vec3f(c.x(), c.y(), c.z());
         dp[x] = t;
+        if (mv) mv[x] = agent ? 255 : 0;
       }
     }
   });

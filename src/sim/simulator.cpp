@@ -117,6 +117,10 @@ void WritePanoramaSequence(const SimOptions& o, const Town& town, const VehicleT
   fs::create_directories(dir / "PanoramicImages");
   fs::create_directories(dir / "LidarData");
   if (o.write_depth) fs::create_directories(dir / "depth_gt");
+  // Which pixels show moving cars and pedestrians: to measure what of them
+  // reaches tracking and the map (hdpv_slam's metrics.json "moving_objects").
+  const bool write_moving = o.write_depth && (o.traffic.cars_per_km > 0 || o.traffic.pedestrians_per_km > 0);
+  if (write_moving) fs::create_directories(dir / "moving_gt");
   const geometry::Rigid3d imu_from_cam = calib.imu_from_cam();
   const geometry::Rigid3d imu_from_lidar = calib.imu_from_lidar();
   const geometry::Rigid3d cam_from_lidar = imu_from_cam.Inverse() * imu_from_lidar;
@@ -161,12 +165,14 @@ void WritePanoramaSequence(const SimOptions& o, const Town& town, const VehicleT
     write_scans_until(t);
     char stem[32];
     std::snprintf(stem, sizeof(stem), "pano_%06d", k);
-    cv::Mat bgr, depth;
+    cv::Mat bgr, depth, moving;
     FrameLook look = Look(o, static_cast<std::uint64_t>(k), t);
     SetShutterMotion(o, traj, imu_from_cam, world_from_cam, t, &look);
-    renderer.RenderPanorama(world_from_cam, look, &bgr, o.write_depth ? &depth : nullptr);
+    renderer.RenderPanorama(world_from_cam, look, &bgr, o.write_depth ? &depth : nullptr,
+                            write_moving ? &moving : nullptr);
     WriteJpeg(dir / "PanoramicImages" / (std::string(stem) + ".jpg"), bgr, o.camera.jpeg_quality);
     if (o.write_depth) io::WriteDepthPng(dir / "depth_gt" / (std::string(stem) + ".png"), depth);
+    if (write_moving) WritePng(dir / "moving_gt" / (std::string(stem) + ".png"), moving);
     const double gps = o.gps_start_s + t;
     const Eigen::Vector3d enh = world_from_cam.translation + Eigen::Vector3d(o.utm_east_m, o.utm_north_m, o.utm_height_m);
     const Eigen::Vector3d opk =
@@ -223,7 +229,7 @@ void WritePerspectiveSet(const SimOptions& o, const VehicleTrajectory& traj, con
       Eigen::Matrix3d r;
       r << x, y, z;
       const geometry::Rigid3d world_from_cam(Eigen::Quaterniond(r), c);
-      cv::Mat bgr, depth;
+      cv::Mat bgr, depth, moving;
       renderer.RenderPinhole(world_from_cam, fx, fy, cx, cy, po.width, po.height,
                              Look(o, static_cast<std::uint64_t>(view), t), &bgr, &depth);
       char stem[32];

@@ -311,6 +311,50 @@ TEST(SlamE2E, CameraDropoutRejoinsTheMap) {
   EXPECT_EQ(JsonNumber(m0, "map_segments_rejoined"), 0);
 }
 
+// moving_gt/ (the simulator's moving-object masks) is read for evaluation
+// only: with a mask over every whole panorama the trajectory is the one
+// without masks, byte for byte, and each count equals the run's own total
+// (every feature, inlier and landmark is "on a moving object").
+TEST(SlamE2E, MovingObjectMasksAreCountedAndChangeNothing) {
+  ASSERT_FALSE(Sequence().empty());
+  // The first test's run, when it was made by this build (else a run of its own).
+  fs::path ref = kWork / "run_default";
+  if (!fs::exists(ref / "trajectory_tum.txt") ||
+      fs::last_write_time(ref / "trajectory_tum.txt") < fs::last_write_time(kBin / "hdpv_slam")) {
+    ref = kWork / "run_moving_reference";
+    ASSERT_EQ(RunCmd(Slam(ref)), 0);
+  }
+  const cv::Mat first = cv::imread(SortedImages().front().string());
+  ASSERT_FALSE(first.empty());
+  const cv::Mat all(first.size(), CV_8U, cv::Scalar(255));
+  const fs::path seq = LinkedCopy("seq_moving", [](size_t, const fs::path& src, const fs::path& dst) {
+    fs::create_symlink(src, dst);
+  });
+  fs::create_directories(seq / "moving_gt");
+  for (const fs::path& img : SortedImages()) {
+    const fs::path mask = seq / "moving_gt" / img.filename().replace_extension(".png");
+    ASSERT_TRUE(cv::imwrite(mask.string(), all)) << mask;
+  }
+  const fs::path out = kWork / "run_moving";
+  ASSERT_EQ(RunCmd(Slam(out, "", seq)), 0);
+  EXPECT_EQ(Read(out / "trajectory_tum.txt"), Read(ref / "trajectory_tum.txt"));
+  const std::string m = Read(out / "metrics.json");
+  const size_t at = m.find("\"moving_objects\"");
+  ASSERT_NE(at, std::string::npos) << m;
+  const std::string mv = m.substr(at, m.find('}', at) - at);
+  EXPECT_EQ(JsonNumber(mv, "frames"), JsonNumber(m, "frames_tracked") - 1);  // the map's first frame is not tracked
+  EXPECT_EQ(JsonNumber(mv, "inlier_share"), 1.0);
+  EXPECT_GT(JsonNumber(mv, "inliers"), 1000);
+  EXPECT_GE(JsonNumber(mv, "features"), JsonNumber(mv, "inliers"));
+  EXPECT_GT(JsonNumber(mv, "features_with_range"), 0);
+  EXPECT_GT(JsonNumber(mv, "lidar_returns"), 0);
+  EXPECT_EQ(JsonNumber(mv, "landmarks_created"),
+            JsonNumber(m, "landmarks_from_depth") + JsonNumber(m, "landmarks_triangulated"));
+  EXPECT_EQ(JsonNumber(mv, "landmarks_in_map"), JsonNumber(m, "map_points"));
+  // Without masks there is no such entry.
+  EXPECT_EQ(Read(ref / "metrics.json").find("moving_objects"), std::string::npos);
+}
+
 // A copy of the CI sequence made of links, with the defects `kinds` holds:
 // "truncated" (scan 5 cut to 1001 bytes), "nan" (frame 2's scan all NaN),
 // "noscan" (frame 3's scans removed), "duplicate" (frame 5's row twice),

@@ -193,6 +193,26 @@ TEST(YutoDataset, LoadsGroundTruthDepthWhenPresent) {
   EXPECT_EQ(got.at<float>(0, 0), 0.0f);
 }
 
+TEST(YutoDataset, LoadsTheMovingObjectMaskWhenPresent) {
+  Sequence seq;
+  cv::Mat mask(Sequence::kH, Sequence::kW, CV_8U, cv::Scalar(0));
+  mask.at<std::uint8_t>(3, 4) = 255;
+  fs::create_directories(seq.root / "moving_gt");
+  ASSERT_TRUE(cv::imwrite((seq.root / "moving_gt" / "pano_1.png").string(), mask));
+  cv::Mat wrong(Sequence::kH + 1, Sequence::kW, CV_8U, cv::Scalar(0));
+  ASSERT_TRUE(cv::imwrite((seq.root / "moving_gt" / "pano_2.png").string(), wrong));
+  const YutoDataset d = YutoDataset::Open(seq.Options());
+  std::string err;
+  EXPECT_TRUE(d.Load(0, &err)->moving_gt.empty());
+  const cv::Mat got = d.Load(1, &err)->moving_gt;
+  ASSERT_EQ(got.type(), CV_8U);
+  EXPECT_EQ(cv::countNonZero(got), 1);
+  EXPECT_EQ(got.at<std::uint8_t>(3, 4), 255);
+  const std::string why = ExpectInputError([&] { d.Load(2, &err); });
+  EXPECT_CONTAINS(why, "moving_gt");
+  EXPECT_CONTAINS(why, "pano_2.png");
+}
+
 TEST(YutoDataset, UndecodableImageIsAnExpectedFailure) {
   Sequence seq;
   seq.WriteFile("PanoramicImages/pano_1.jpg", "not a jpeg");

@@ -340,8 +340,28 @@ TEST(SimTraffic, LidarAndDepthAgreeOnACar) {
   FrameLook look;
   look.time_s = t;
   cv::Mat bgr, depth, depth0;
-  with.RenderPanorama(world_from_cam, look, &bgr, &depth);
-  without.RenderPanorama(world_from_cam, look, nullptr, &depth0);
+  cv::Mat moving, moving0;
+  with.RenderPanorama(world_from_cam, look, &bgr, &depth, &moving);
+  without.RenderPanorama(world_from_cam, look, nullptr, &depth0, &moving0);
+  // The moving-object mask (moving_gt) is where a car stands in front of
+  // what is there without traffic, and nowhere else.
+  ASSERT_EQ(moving.type(), CV_8U);
+  EXPECT_EQ(cv::countNonZero(moving0), 0);
+  int in_front = 0, in_front_masked = 0, masked = 0, masked_in_front = 0;
+  for (int r = 0; r < depth.rows; ++r) {
+    for (int c = 0; c < depth.cols; ++c) {
+      const float d = depth.at<float>(r, c), d0 = depth0.at<float>(r, c);
+      const bool front = d > 0 && (d0 == 0 || d0 - d > 0.01f);
+      const bool m = moving.at<std::uint8_t>(r, c) != 0;
+      in_front += front;
+      in_front_masked += front && m;
+      masked += m;
+      masked_in_front += m && front;
+    }
+  }
+  ASSERT_GT(masked, 100) << "a car in view";
+  EXPECT_EQ(masked_in_front, masked);
+  EXPECT_EQ(in_front_masked, in_front);
   const geometry::Rigid3d world_from_lidar = ego.WorldFromVehicle(t) * calib.imu_from_lidar();
   const geometry::Rigid3d cam_from_lidar = calib.cam_from_lidar();
   const geometry::EquirectCamera cam(o.camera.width, o.camera.height);

@@ -129,6 +129,9 @@ struct Frame {
                                      // empty when no scan is within max_scan_offset_s
   std::optional<geometry::Rigid3d> world_from_cam_gt;  // local frame (first position subtracted)
   cv::Mat depth_gt;                  // CV_32F metres along the ray, 0 = none; empty if absent
+  // moving_gt/<stem>.png (our simulator's, with traffic): CV_8U, 255 where
+  // a moving car or pedestrian is seen; empty if absent. For evaluation only.
+  cv::Mat moving_gt;
 };
 
 class YutoDataset {

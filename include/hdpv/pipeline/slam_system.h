@@ -52,6 +52,19 @@ struct MappingTimes {
   double update = 0, depth_points = 0, triangulation = 0, local_ba = 0, culling = 0, up = 0;
 };
 
+// Simulated sequences with moving_gt/ (hdpv_sim with traffic): what of the
+// moving cars and pedestrians reached tracking and the map. For evaluation
+// only; zeros without the masks (real data).
+struct MovingObjectStats {
+  size_t frames = 0;             // tracked frames with a mask
+  size_t features = 0;           // their features on moving pixels
+  size_t ranges = 0;             // ... of which with a LiDAR range
+  size_t inliers = 0;            // ... of which inliers of the frame's pose
+  size_t all_inliers = 0;        // inliers of those frames, on any pixel
+  size_t lidar_returns = 0;      // LiDAR returns projected onto moving pixels (frames with a mask)
+  size_t landmarks_created = 0;  // new landmarks from keyframe features on moving pixels
+};
+
 struct SlamStats {
   MappingTimes mapping_ms;
   size_t frames = 0, frames_lost = 0, frames_skipped = 0, segments = 0;
@@ -75,6 +88,7 @@ struct SlamStats {
   size_t frames_bootstrapped = 0;  // a segment's second frame accepted by tracking::Bootstrap
   size_t segments_merged = 0;  // map segments a loop joined to the one before (loop::LoopCloser::StartSegment)
   size_t segments_rejoined = 0;  // ... that tracking joined to the map it left (tracking.relocalisation.rejoin_frames)
+  MovingObjectStats moving;
 };
 
 // The frames whose pose is kept relative to a keyframe that was culled now
@@ -110,6 +124,9 @@ class SlamSystem {
   const mapping::Map& map() const { return map_; }
   const std::vector<FrameRecord>& records() const { return records_; }
   const SlamStats& stats() const { return stats_; }
+  // Of the landmarks made from features on moving objects (moving_gt), those
+  // still in the map.
+  size_t MovingLandmarksInMap() const;
   // Every loop candidate that reached geometric verification, in order.
   struct LoopRecord {
     int query_frame = 0, candidate_frame = 0;  // dataset frame indices (keyframes may be culled later)
@@ -142,6 +159,11 @@ class SlamSystem {
                           const cv::Mat& image, bool tracked, FrameRecord* record);
   bool Initialise(mapping::Keyframe frame, const cv::Mat& image, FrameRecord* record);
   void InsertKeyframe(mapping::Keyframe frame, FrameRecord* record);
+  // MovingObjectStats: whether feature i of f lies on the current moving_gt;
+  // the landmarks just made in keyframe kf that come from such features.
+  bool OnMoving(const mapping::Keyframe& f, int i) const;
+  void CountMovingLandmarks(KeyframeId kf, const std::vector<LandmarkId>& created);
+  void CountMovingFeatures(const mapping::Keyframe& tracked);
   // Up direction of a keyframe-to-be from its image (mapping.up_prior).
   void MeasureUp(const cv::Mat& image, mapping::Keyframe* kf);
   void CloseLoops(KeyframeId kf, FrameRecord* record, StageTimes* times);
@@ -164,6 +186,10 @@ class SlamSystem {
   tracking::Tracker tracker_;
   mapping::Map map_;
   std::vector<LandmarkId> recent_landmarks_;
+  // The current frame's moving_gt (empty: none) and the landmarks made from
+  // features on it (MovingObjectStats).
+  cv::Mat moving_;
+  std::vector<LandmarkId> moving_landmarks_;
   std::vector<FrameRecord> records_;
   std::vector<LoopRecord> loop_records_;
   std::vector<size_t> snapshot_frames_;

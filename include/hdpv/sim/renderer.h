@@ -57,9 +57,11 @@ class Renderer {
   void SetRig(const geometry::Rigid3d& imu_from_cam, const geometry::Rigid3d& imu_from_lidar);
 
   // bgr: CV_8UC3 (width x height from options.camera), depth: CV_32F metres
-  // along the ray through each pixel centre (0 = sky and ego vehicle). Either may be null.
+  // along the ray through each pixel centre (0 = sky and ego vehicle),
+  // moving: CV_8U, 255 where that ray's first hit is a moving car or
+  // pedestrian (traffic), else 0. Any may be null.
   void RenderPanorama(const geometry::Rigid3d& world_from_cam, const FrameLook& look, cv::Mat* bgr,
-                      cv::Mat* depth) const;
+                      cv::Mat* depth, cv::Mat* moving = nullptr) const;
 
   // Pinhole camera with OpenCV axes (x right, y down, z forward); depth is z.
   void RenderPinhole(const geometry::Rigid3d& world_from_cam, double fx, double fy, double cx, double cy,
