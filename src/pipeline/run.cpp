@@ -445,7 +445,7 @@ std::string MovingObjectsJson(const SlamSystem& slam) {
   std::ostringstream j;
   j << ",\n  \"moving_objects\": {\"frames\": " << m.frames << ", \"features\": " << m.features
     << ", \"features_with_range\": " << m.ranges << ", \"inliers\": " << m.inliers
-    << ", \"inlier_share\": " << Num(m.all_inliers ? static_cast<double>(m.inliers) / m.all_inliers : 0.0)
+    << ", \"inlier_share\": " << Num(m.InlierShare())
     << ", \"lidar_returns\": " << m.lidar_returns << ", \"landmarks_created\": " << m.landmarks_created
     << ", \"landmarks_in_map\": " << slam.MovingLandmarksInMap() << "}";
   return j.str();
@@ -623,7 +623,7 @@ std::string ReportHtml(const RunFacts& f, const RunSummary& summary, const RunEv
         {"on moving cars and pedestrians (moving_gt): features / pose inliers (share of all) / landmarks made / "
          "in the map",
          std::to_string(mv.features) + " / " + std::to_string(mv.inliers) + " (" +
-             Num(mv.all_inliers ? static_cast<double>(mv.inliers) / mv.all_inliers : 0.0, 3) + ") / " +
+             Num(mv.InlierShare(), 3) + ") / " +
              std::to_string(mv.landmarks_created) + " / " + std::to_string(f.slam.MovingLandmarksInMap())});
   }
   rin.stage_ms = f.stage_ms;

@@ -63,6 +63,8 @@ struct MovingObjectStats {
   size_t all_inliers = 0;        // inliers of those frames, on any pixel
   size_t lidar_returns = 0;      // LiDAR returns projected onto moving pixels (frames with a mask)
   size_t landmarks_created = 0;  // new landmarks from keyframe features on moving pixels
+  // inliers / all_inliers: the pose's share that came from moving objects (0 without inliers).
+  double InlierShare() const { return all_inliers ? static_cast<double>(inliers) / all_inliers : 0.0; }
 };
 
 struct SlamStats {
