@@ -157,10 +157,7 @@ AbsolutePoseResult PoseFromKeyframe(const mapping::Map& map, const mapping::Keyf
                                     const RelocalisationOptions& options, int min_inliers, std::uint64_t seed,
                                     const mapping::Keyframe& frame,
                                     std::vector<std::pair<int, LandmarkId>>* matched) {
-  features::MatchOptions mo;
-  mo.max_distance = options.max_hamming;
-  mo.ratio = options.ratio;
-  mo.check_orientation = false;  // keyframes keep no keypoint angles
+  const features::MatchOptions mo = options.DescriptorMatch();
   std::vector<LandmarkId> landmarks;
   cv::Mat train;
   for (const LandmarkId lm : kf.landmarks) {
@@ -179,7 +176,7 @@ AbsolutePoseResult PoseFromKeyframe(const mapping::Map& map, const mapping::Keyf
     bearings.push_back(frame.Bearing(f));
     points.push_back(map.landmark(lm).p_in_world);
   }
-  const double inlier_rad = options.inlier_px * 2.0 * M_PI / 1024.0;
+  const double inlier_rad = options.InlierRad();
   const AbsolutePoseResult pose =
       EstimateAbsolutePoseRansac(bearings, points, inlier_rad, options.ransac_iterations, min_inliers,
                                  seed ^ (0x9E3779B97F4A7C15ull * kf.id.value));

@@ -196,10 +196,7 @@ TrackResult TwoViewBootstrap(const mapping::Map& map, KeyframeId kf_id, const Re
   TrackResult result;
   const mapping::Keyframe* kf = map.FindKeyframe(kf_id);
   if (!kf || options.two_view_min_inliers <= 0) return result;
-  features::MatchOptions mo;
-  mo.max_distance = options.max_hamming;
-  mo.ratio = options.ratio;
-  mo.check_orientation = false;  // keyframes keep no keypoint angles
+  const features::MatchOptions mo = options.DescriptorMatch();
   const std::vector<features::Match> matches =
       features::MatchBruteForce(frame->descriptors, kf->descriptors, mo);
   result.matches = static_cast<int>(matches.size());
@@ -208,7 +205,7 @@ TrackResult TwoViewBootstrap(const mapping::Map& map, KeyframeId kf_id, const Re
     b1.push_back(kf->Bearing(m.train));
     b2.push_back(frame->Bearing(m.query));
   }
-  const double inlier_rad = options.inlier_px * 2.0 * M_PI / 1024.0;
+  const double inlier_rad = options.InlierRad();
   const RelativePoseResult rel =
       EstimateRelativePoseRansac(b1, b2, inlier_rad, options.two_view_ransac_iterations,
                                  options.two_view_min_inliers, seed ^ (0xD1B54A32D192ED03ull * kf->id.value));

@@ -7,9 +7,11 @@
 // The current frame is represented as a mapping::Keyframe that is not (yet)
 // in the map: the same per-feature arrays, pose and feature -> landmark
 // association; if it becomes a keyframe it is handed to Map::AddKeyframe.
+#include <cmath>
 #include <vector>
 
 #include "hdpv/core/config.h"
+#include "hdpv/features/matcher.h"
 #include "hdpv/mapping/map.h"
 #include "hdpv/optim/pose_optimizer.h"
 #include "hdpv/tracking/projection_matcher.h"
@@ -88,6 +90,18 @@ struct RelocalisationOptions {
             "largest median relative deviation of the baseline-length ratios");
   }
   void Check() const;
+
+  // The descriptor matching shared by relocalisation and the two-view
+  // bootstrap: keyframes keep no keypoint angles, so no orientation check.
+  features::MatchOptions DescriptorMatch() const {
+    features::MatchOptions mo;
+    mo.max_distance = max_hamming;
+    mo.ratio = ratio;
+    mo.check_orientation = false;
+    return mo;
+  }
+  // inlier_px as a bearing angle (rad); the pixel is one of a 1024 px wide panorama.
+  double InlierRad() const { return inlier_px * 2.0 * M_PI / 1024.0; }
 };
 
 // Config section "tracking".
