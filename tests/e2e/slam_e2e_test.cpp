@@ -300,7 +300,11 @@ TEST(SlamE2E, CameraDropoutRejoinsTheMap) {
   EXPECT_EQ(JsonNumber(m, "map_segments_rejoined"), 1);
   // Relocalisation is tried on the first black frame; on the others no map
   // could start either (no feature), so there is nothing to track against.
-  EXPECT_EQ(JsonNumber(m, "attempts"), 1);
+  // The rejoining frame may need one more: when tracking it in the old map
+  // from the motion model's guess across the dropout fails, relocalising it
+  // there is what rejoins (with mapping.local_ba.max_window_keyframes 12).
+  EXPECT_GE(JsonNumber(m, "attempts"), 1);
+  EXPECT_LE(JsonNumber(m, "attempts"), 2);
   EXPECT_LE(JsonNumber(m, "ate_rmse_m"), t["ate_rmse_m"].as<double>());
   EXPECT_NE(Read(out / "run.log").find("tracked again in the map left at keyframe"), std::string::npos);
 

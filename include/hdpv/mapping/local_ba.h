@@ -11,10 +11,13 @@
 namespace hdpv::mapping {
 
 struct LocalBAOptions {
-  // 6, not 10: with keypoint_sigma_px 0.5 tracking inserts ~1.8x more
-  // keyframes; a 6-keyframe window keeps local BA's time per frame while the
-  // extra keyframes cut the rotation error over 25 m by 28-50 % (commit 25b41e2).
-  int max_window_keyframes = 6;  // the keyframe + its best covisible (0: all covisible)
+  // 12: with one-sided LiDAR behind the ego mask only ~7 % of a keyframe's
+  // features carry a range, and a 6-keyframe window (about 10 m at one
+  // keyframe every two frames) left rotation and scale drift; 12 cut ATE /
+  // RTE by ~20 % on the development yuto seed 11 and left the clean route
+  // within its spread, for ~10 % of the sample's frame rate
+  // (docs/real_traits.md, "Local BA window").
+  int max_window_keyframes = 12;  // the keyframe + its best covisible (0: all covisible)
   int min_shared = 1;             // covisibility weight to join the window
   int max_fixed_keyframes = 0;    // cap on fixed keyframes, most covisible first (0: all)
   bool use_range_priors = true;   // range priors from Keyframe::ranges
