@@ -142,6 +142,7 @@ struct DepthToolArgs {
   std::string dataset_dir, method = "interp", frames, json_path, png_dir, npy_dir;
   depth::PanoDarsOptions pd;
   depth::InterpolationOptions interp;
+  depth::ProjectionOptions projection;
   int band_px = 8;
   int extra_scans = 0;
   bool gt_motion = true;
@@ -178,8 +179,9 @@ std::optional<int> ParseArgs(int argc, char** argv, DepthToolArgs* args) {
       "write each frame's arrays as .npy (image, depth_gt, sparse, samples, features, interp + OR_t; "
       "PanoDARS: network, stages, OR_t)");
   app.add_option("--set", a.sets,
-                 "override an option: panodars.KEY=VALUE or interp.KEY=VALUE, keys as in a config's "
-                 "depth.densifier section (repeatable; the flags above win)");
+                 "override an option: panodars.KEY=VALUE or interp.KEY=VALUE (keys as in a config's "
+                 "depth.densifier section), projection.KEY=VALUE (depth.projection); repeatable, the flags "
+                 "above win");
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -192,7 +194,8 @@ std::optional<int> ParseArgs(int argc, char** argv, DepthToolArgs* args) {
   return std::nullopt;
 }
 
-// --set panodars.KEY=VALUE / interp.KEY=VALUE into args->pd and args->interp.
+// --set panodars.KEY=VALUE / interp.KEY=VALUE / projection.KEY=VALUE into args->pd,
+// args->interp and args->projection.
 void ApplySetOverrides(DepthToolArgs* args) {
   if (args->sets.empty()) return;
   // Flags given on the command line are applied again after the overrides.
@@ -201,11 +204,12 @@ void ApplySetOverrides(DepthToolArgs* args) {
   for (const std::string& a : args->sets) core::ApplyOverride(root, a);
   for (auto it = root.begin(); it != root.end(); ++it) {
     const std::string section = it->first.as<std::string>();
-    HDPV_INPUT_CHECK(section == "panodars" || section == "interp",
-                     "--set " << section << ".*: the sections are panodars and interp");
+    HDPV_INPUT_CHECK(section == "panodars" || section == "interp" || section == "projection",
+                     "--set " << section << ".*: the sections are panodars, interp and projection");
   }
   core::ReadOptions(root["panodars"], "--set", args->pd, "panodars");
   core::ReadOptions(root["interp"], "--set", args->interp, "interp");
+  core::ReadOptions(root["projection"], "--set", args->projection, "projection");
   if (args->stages_given) args->pd.stages = from_flags.stages;
   if (args->model_given) args->pd.model = from_flags.model;
   if (args->pso_particles_given) args->pd.pso.particles = from_flags.pso.particles;
@@ -238,7 +242,8 @@ Sequence OpenSequence(const DepthToolArgs& args) {
 
 // The frame's scans projected onto its panorama.
 depth::SparseDepth ProjectFrame(const Sequence& seq, const io::Frame& frame,
-                                const geometry::EquirectCamera& camera, bool gt_motion) {
+                                const geometry::EquirectCamera& camera, bool gt_motion,
+                                const depth::ProjectionOptions& options) {
   std::vector<depth::ScanInput> scans;
   for (const io::LidarScan& scan : frame.scans) {
     depth::ScanInput in{scan.points, seq.dataset.cam_from_lidar()};
@@ -249,7 +254,7 @@ depth::SparseDepth ProjectFrame(const Sequence& seq, const io::Frame& frame,
     }
     scans.push_back(in);
   }
-  return depth::ProjectScans(scans, camera, depth::ProjectionOptions());
+  return depth::ProjectScans(scans, camera, options);
 }
 
 // One frame's depth: the projected scans, the method's map, the interpolation
@@ -269,7 +274,7 @@ FrameDepth DensifyFrame(const Sequence& seq, const io::Frame& frame, const geome
                         depth::InterpolationDensifier& baseline) {
   FrameDepth d;
   core::Stopwatch sw;
-  d.sparse = ProjectFrame(seq, frame, camera, args.gt_motion);
+  d.sparse = ProjectFrame(seq, frame, camera, args.gt_motion, args.projection);
   d.projection_ms = sw.ElapsedMs();
   sw.Reset();
   if (panodars) {

@@ -10,6 +10,8 @@ void ProjectionOptions::Check() const {
   core::CheckOption(std::isfinite(min_range_m) && min_range_m >= 0, "min_range_m", "must be >= 0");
   core::CheckOption(std::isfinite(max_range_m) && max_range_m > min_range_m, "max_range_m",
                     "must be > min_range_m");
+  core::CheckOption(std::isfinite(surface_tolerance) && surface_tolerance >= 0 && surface_tolerance < 1,
+                    "surface_tolerance", "must be in [0, 1)");
   core::CheckOption(self_box_min.size() == self_box_max.size(), "self_box_max",
                     "self_box_min and self_box_max must both be empty or both have 3 numbers");
   core::CheckOption(self_box_min.empty() || self_box_min.size() == 3, "self_box_min",
@@ -130,6 +132,31 @@ SparseDepth ProjectScans(const std::vector<ScanInput>& scans,
       }
     }
   }
+  // Same surface: a second serial pass (point order, so thread-independent)
+  // sums the returns within the tolerance of each pixel's nearest.
+  const double tol = options.surface_tolerance;
+  thread_local std::vector<double> sum_r, sum_u, sum_v;
+  thread_local std::vector<int> count;
+  if (tol > 0) {
+    const size_t npx = static_cast<size_t>(w) * h;
+    if (count.size() != npx) {
+      sum_r.assign(npx, 0.0);
+      sum_u.assign(npx, 0.0);
+      sum_v.assign(npx, 0.0);
+      count.assign(npx, 0);
+    }
+    for (size_t i = 0; i < total; ++i) {
+      const Projected& p = proj[i];
+      if (p.pixel < 0 || p.range > range[p.pixel] * (1.0 + tol)) continue;
+      const size_t px = static_cast<size_t>(p.pixel);
+      if (count[px] == 0) sum_u[px] = sum_v[px] = sum_r[px] = 0.0;
+      // u relative to the nearest return's, so a pixel on the seam does not average 0 and w.
+      sum_u[px] += p.u - proj[static_cast<size_t>(winner[px])].u;
+      sum_v[px] += p.v;
+      sum_r[px] += p.range;
+      ++count[px];
+    }
+  }
   for (int px = 0; px < w * h; ++px) {
     const int win = winner[static_cast<size_t>(px)];
     if (win < 0) continue;
@@ -140,6 +167,18 @@ SparseDepth ProjectScans(const std::vector<ScanInput>& scans,
     s.row = px / w;
     s.uv = Eigen::Vector2f(p.u, p.v);
     s.range_m = p.range;
+    if (tol > 0) {
+      const size_t q = static_cast<size_t>(px);
+      const int n = count[q];
+      count[q] = 0;  // kept all 0 between calls, like winner
+      if (n > 1) {
+        s.range_m = static_cast<float>(sum_r[q] / n);
+        s.uv = Eigen::Vector2f(static_cast<float>(p.u + sum_u[q] / n), static_cast<float>(sum_v[q] / n));
+        range[px] = s.range_m;
+        out.stats.averaged += static_cast<size_t>(n - 1);
+        out.stats.occluded -= static_cast<size_t>(n - 1);
+      }
+    }
     out.samples.push_back(s);
   }
   return out;

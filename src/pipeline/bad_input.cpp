@@ -15,6 +15,9 @@ constexpr size_t kOnConsole = 10;  // the rest go to run.log only
 
 void BadInputLog::Add(const std::string& item, const std::string& reason) {
   if (!skip_) throw InputError(item + ": " + reason + " (dataset.on_bad_frame is fail; skip goes on without it)");
+  // A scan paired with several frames (dataset.extra_scans) is met once per frame: named once.
+  for (const io::SkippedInput& s : items_)
+    if (s.item == item && s.reason == reason) return;
   if (items_.size() < kOnConsole)
     HDPV_LOG_WARN("bad input: {}: {}", item, reason);
   else

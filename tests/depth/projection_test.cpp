@@ -68,6 +68,74 @@ TEST(ProjectScans, ZBufferKeepsNearestWhateverTheOrder) {
   }
 }
 
+// A point at sub-pixel position (u, v) (continuous, centres at +0.5) and range.
+pcl::PointXYZI PointAtUv(const EquirectCamera& cam, const Rigid3d& cam_from_lidar, double u, double v,
+                         double range) {
+  const Eigen::Vector3d p = cam_from_lidar.Inverse() * (range * cam.Unproject(Eigen::Vector2d(u, v)));
+  pcl::PointXYZI pt;
+  pt.x = static_cast<float>(p.x());
+  pt.y = static_cast<float>(p.y());
+  pt.z = static_cast<float>(p.z());
+  pt.intensity = 1.f;
+  return pt;
+}
+
+// Returns of one surface in one pixel are averaged (range and position);
+// one farther than the tolerance is occluded; 0 keeps the nearest alone.
+TEST(ProjectScans, SameSurfaceReturnsInAPixelAreAveraged) {
+  const EquirectCamera cam(128, 64);
+  const Rigid3d cfl = SomeCamFromLidar();
+  auto cloud = std::make_shared<Cloud>();
+  cloud->push_back(PointAtUv(cam, cfl, 40.2, 30.3, 10.0));
+  cloud->push_back(PointAtUv(cam, cfl, 40.8, 30.7, 10.4));  // +4 %: the same surface
+  cloud->push_back(PointAtUv(cam, cfl, 40.5, 30.5, 13.0));  // +30 %: behind
+  ProjectionOptions opt;
+  opt.min_range_m = 0.5;
+  opt.surface_tolerance = 0.05;
+  const SparseDepth avg = ProjectScans({{cloud, cfl}}, cam, opt);
+  ASSERT_EQ(avg.samples.size(), 1u);
+  EXPECT_NEAR(avg.samples[0].range_m, 10.2, 1e-4);
+  EXPECT_NEAR(avg.range.at<float>(30, 40), 10.2, 1e-4);
+  EXPECT_NEAR(avg.samples[0].uv.x(), 40.5, 1e-3);
+  EXPECT_NEAR(avg.samples[0].uv.y(), 30.5, 1e-3);
+  EXPECT_EQ(avg.stats.averaged, 1u);
+  EXPECT_EQ(avg.stats.occluded, 1u);
+
+  opt.surface_tolerance = 0.0;
+  const SparseDepth nearest = ProjectScans({{cloud, cfl}}, cam, opt);
+  ASSERT_EQ(nearest.samples.size(), 1u);
+  EXPECT_NEAR(nearest.samples[0].range_m, 10.0, 1e-4);
+  EXPECT_NEAR(nearest.samples[0].uv.x(), 40.2, 1e-3);
+  EXPECT_EQ(nearest.stats.averaged, 0u);
+  EXPECT_EQ(nearest.stats.occluded, 2u);
+
+  // The next frame reuses the thread's scratch: a pixel alone is untouched.
+  auto one = std::make_shared<Cloud>();
+  one->push_back(PointAtUv(cam, cfl, 40.5, 30.5, 7.0));
+  opt.surface_tolerance = 0.05;
+  const SparseDepth again = ProjectScans({{one, cfl}}, cam, opt);
+  ASSERT_EQ(again.samples.size(), 1u);
+  EXPECT_NEAR(again.samples[0].range_m, 7.0, 1e-4);
+}
+
+// A slanted surface (range growing across the pixel): the nearest of many
+// returns sits at the pixel's near edge, their mean at its centre.
+TEST(ProjectScans, AveragingRemovesTheNearEdgeBiasOnASlantedSurface) {
+  const EquirectCamera cam(128, 64);
+  const Rigid3d cfl = SomeCamFromLidar();
+  auto cloud = std::make_shared<Cloud>();
+  for (int i = 0; i < 10; ++i) {
+    const double v = 40.05 + 0.1 * i;                 // across row 40
+    cloud->push_back(PointAtUv(cam, cfl, 20.5, v, 10.0 * (1.0 - 0.02 * (v - 40.5))));  // 2 % per pixel
+  }
+  ProjectionOptions opt;
+  opt.min_range_m = 0.5;
+  opt.surface_tolerance = 0.0;
+  EXPECT_NEAR(ProjectScans({{cloud, cfl}}, cam, opt).samples.at(0).range_m, 9.91, 1e-3);  // 0.9 % short
+  opt.surface_tolerance = 0.05;
+  EXPECT_NEAR(ProjectScans({{cloud, cfl}}, cam, opt).samples.at(0).range_m, 10.0, 1e-3);  // the centre's
+}
+
 TEST(ProjectScans, SeamColumnsAndWrap) {
   const EquirectCamera cam(100, 50);
   const Rigid3d identity;

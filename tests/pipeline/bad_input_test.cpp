@@ -25,6 +25,17 @@ TEST(BadInputLog, SkipCollectsAndFailThrowsNamingTheItem) {
   EXPECT_EQ(fail.size(), 0u);
 }
 
+// A scan shared by several frames (dataset.extra_scans) is read, and found
+// broken, once per frame; it is named once. Another reason for it is kept.
+TEST(BadInputLog, TheSameItemAndReasonIsNamedOnce) {
+  BadInputLog skip(true);
+  skip.Add("s.bin", "17977 non-finite records of 17977 left out");
+  skip.Add("s.bin", "17977 non-finite records of 17977 left out");
+  skip.Add("s.bin", "size 1001 bytes");
+  ASSERT_EQ(skip.size(), 2u);
+  EXPECT_EQ(skip.items()[1].reason, "size 1001 bytes");
+}
+
 TEST(JsonString, EscapesControlCharacters) {
   EXPECT_EQ(JsonString("a\\b\t\x01"), "\"a\\\\b\\t\\u0001\"");
 }

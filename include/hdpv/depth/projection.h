@@ -33,6 +33,14 @@ struct ProjectionOptions {
   std::vector<double> self_box_min;
   std::vector<double> self_box_max;
   bool parallel = true;        // project points with cv::parallel_for_ (same result either way)
+  // A pixel's range is the mean of its returns within this relative distance
+  // of the nearest one (the same surface), at their mean position; farther
+  // ones are occluded. 0: the nearest return alone. Why not the nearest: a
+  // pixel spans a range of depths on a slanted surface (1.4 % per pixel on
+  // the road at -23 deg elevation, 1024 px), and the nearest of several
+  // returns in it sits at its near edge, so depth at features came out short
+  // (docs/real_traits.md, "Where the short scale comes from").
+  double surface_tolerance = 0.05;
 
   template <class V>
   void VisitFields(V& v) {
@@ -41,6 +49,8 @@ struct ProjectionOptions {
     v.Field("self_box_min", self_box_min, "vehicle-body box min corner [x, y, z] in the LiDAR frame; [] = none");
     v.Field("self_box_max", self_box_max, "vehicle-body box max corner [x, y, z] in the LiDAR frame; [] = none");
     v.Field("parallel", parallel, "project in parallel (cv::parallel_for_); results are identical");
+    v.Field("surface_tolerance", surface_tolerance,
+            "average a pixel's returns within this relative distance of its nearest (0: nearest only)");
   }
   void Check() const;
   bool has_self_box() const { return !self_box_min.empty(); }
@@ -65,6 +75,7 @@ struct ProjectionStats {
   size_t dropped_range = 0;    // outside [min_range_m, max_range_m]
   size_t dropped_self = 0;     // inside the self-occlusion box
   size_t occluded = 0;         // projected but lost the z-buffer to a nearer return
+  size_t averaged = 0;         // returns averaged into a nearer one of the same surface (surface_tolerance)
 };
 
 struct SparseDepth {
