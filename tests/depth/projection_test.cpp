@@ -16,17 +16,22 @@ Rigid3d SomeCamFromLidar() {
   return Rigid3d(q, Eigen::Vector3d(0.4, -0.2, 1.1));
 }
 
-// A point in the LiDAR frame that lands at pixel (col, row) centre at `range`.
-pcl::PointXYZI PointAt(const EquirectCamera& cam, const Rigid3d& cam_from_lidar, int col, int row,
-                       double range) {
-  const Eigen::Vector3d p_in_cam = range * cam.Unproject(Eigen::Vector2d(col + 0.5, row + 0.5));
-  const Eigen::Vector3d p = cam_from_lidar.Inverse() * p_in_cam;
+// A point at sub-pixel position (u, v) (continuous, centres at +0.5) and range.
+pcl::PointXYZI PointAtUv(const EquirectCamera& cam, const Rigid3d& cam_from_lidar, double u, double v,
+                         double range) {
+  const Eigen::Vector3d p = cam_from_lidar.Inverse() * (range * cam.Unproject(Eigen::Vector2d(u, v)));
   pcl::PointXYZI pt;
   pt.x = static_cast<float>(p.x());
   pt.y = static_cast<float>(p.y());
   pt.z = static_cast<float>(p.z());
   pt.intensity = 1.f;
   return pt;
+}
+
+// A point in the LiDAR frame that lands at pixel (col, row) centre at `range`.
+pcl::PointXYZI PointAt(const EquirectCamera& cam, const Rigid3d& cam_from_lidar, int col, int row,
+                       double range) {
+  return PointAtUv(cam, cam_from_lidar, col + 0.5, row + 0.5, range);
 }
 
 TEST(ProjectScans, PointsLandAtKnownPixelsWithKnownRanges) {
@@ -66,18 +71,6 @@ TEST(ProjectScans, ZBufferKeepsNearestWhateverTheOrder) {
     EXPECT_NEAR(sd.samples[0].range_m, 3.0, 1e-5);
     EXPECT_EQ(sd.stats.occluded, 2u);
   }
-}
-
-// A point at sub-pixel position (u, v) (continuous, centres at +0.5) and range.
-pcl::PointXYZI PointAtUv(const EquirectCamera& cam, const Rigid3d& cam_from_lidar, double u, double v,
-                         double range) {
-  const Eigen::Vector3d p = cam_from_lidar.Inverse() * (range * cam.Unproject(Eigen::Vector2d(u, v)));
-  pcl::PointXYZI pt;
-  pt.x = static_cast<float>(p.x());
-  pt.y = static_cast<float>(p.y());
-  pt.z = static_cast<float>(p.z());
-  pt.intensity = 1.f;
-  return pt;
 }
 
 // Returns of one surface in one pixel are averaged (range and position);
