@@ -150,8 +150,7 @@ SparseDepth ProjectScans(const std::vector<ScanInput>& scans,
       if (p.pixel < 0 || p.range > range[p.pixel] * (1.0 + tol)) continue;
       const size_t px = static_cast<size_t>(p.pixel);
       if (count[px] == 0) sum_u[px] = sum_v[px] = sum_r[px] = 0.0;
-      // u relative to the nearest return's, so a pixel on the seam does not average 0 and w.
-      sum_u[px] += p.u - proj[static_cast<size_t>(winner[px])].u;
+      sum_u[px] += p.u;  // one pixel's returns share its column: no seam to cross
       sum_v[px] += p.v;
       sum_r[px] += p.range;
       ++count[px];
@@ -173,7 +172,7 @@ SparseDepth ProjectScans(const std::vector<ScanInput>& scans,
       count[q] = 0;  // kept all 0 between calls, like winner
       if (n > 1) {
         s.range_m = static_cast<float>(sum_r[q] / n);
-        s.uv = Eigen::Vector2f(static_cast<float>(p.u + sum_u[q] / n), static_cast<float>(sum_v[q] / n));
+        s.uv = Eigen::Vector2f(static_cast<float>(sum_u[q] / n), static_cast<float>(sum_v[q] / n));
         range[px] = s.range_m;
         out.stats.averaged += static_cast<size_t>(n - 1);
         out.stats.occluded -= static_cast<size_t>(n - 1);

@@ -39,7 +39,7 @@ struct ProjectionOptions {
   // pixel spans a range of depths on a slanted surface (1.4 % per pixel on
   // the road at -23 deg elevation, 1024 px), and the nearest of several
   // returns in it sits at its near edge, so depth at features came out short
-  // (docs/real_traits.md, "Where the short scale comes from").
+  // (docs/real_traits.md, "The z-buffer's near-edge bias").
   double surface_tolerance = 0.05;
 
   template <class V>
