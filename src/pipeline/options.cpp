@@ -9,6 +9,7 @@ using core::CheckSection;
 void DepthStageOptions::Check() const {
   CheckSection("projection", projection);
   CheckSection("densifier", densifier);
+  CheckSection("road", road);
 }
 
 void UpPriorOptions::Check() const {
@@ -24,6 +25,7 @@ void MappingStageOptions::Check() const {
   CheckSection("local_ba", local_ba);
   CheckSection("landmark_culling", landmark_culling);
   CheckSection("keyframe_culling", keyframe_culling);
+  CheckSection("below_road", below_road);
   core::CheckOption(min_initial_landmarks >= 10, "min_initial_landmarks", "must be >= 10");
 }
 

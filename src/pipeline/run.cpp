@@ -479,7 +479,9 @@ std::string MetricsJson(const RunFacts& f, const RunSummary& summary, const RunE
        << ",\n  \"features_with_depth_fraction\": " << Num(f.features_with_depth)
        << ",\n  \"rejected\": {\"tracking_outliers\": " << st.tracking_rejected
        << ", \"landmarks_culled\": " << st.landmarks_culled
+       << ", \"landmarks_below_road\": " << st.landmarks_below_road
        << ", \"lidar_returns_on_mask\": " << st.lidar_on_mask << "}"
+       << ",\n  \"road_below_camera_m\": " << Num(f.slam.road_below_camera_m())
        << ",\n  \"ego_mask\": {\"source\": \"" << f.ego_source
        << "\", \"fraction\": " << Num(f.ego ? f.ego->mask.fraction : 0.0)
        << ", \"frames_compared\": " << (f.ego ? f.ego->mask.frames_used : 0) << "}"
@@ -606,6 +608,9 @@ std::string ReportHtml(const RunFacts& f, const RunSummary& summary, const RunEv
       {"features with depth (mean share per frame)", Num(f.features_with_depth, 3)},
       {"ego vehicle masked (share of the panorama)", f.ego ? Num(f.ego->mask.fraction, 3) : f.ego_source},
       {"map points", std::to_string(summary.map_points)},
+      {"landmarks found under the road (moved onto it; cars ahead and repeated road paint); road below the camera (m)",
+       std::to_string(st.landmarks_below_road) + "; " +
+           (f.slam.road_below_camera_m() > 0 ? Num(f.slam.road_below_camera_m(), 3) : std::string("not measured"))},
       {"depth association updates (a / b)",
        std::to_string(a.updated_policy_a) + " / " + std::to_string(a.updated_policy_b)},
       {"loops detected / closed",

@@ -147,7 +147,7 @@ FrameSnapshot ReadSnapshot(BinaryReader* r) {
 
 // SlamStats is counters and times only, each listed here; the size check
 // stops a field added to it without a line here.
-static_assert(sizeof(SlamStats) == 6 * 8 + 6 * 8 + 7 * 8 + 7 * 8 + 3 * 8 + 2 * 4 + 2 * 8 + 4 * 8 + 5 * 8 + 7 * 8,
+static_assert(sizeof(SlamStats) == 6 * 8 + 6 * 8 + 7 * 8 + 7 * 8 + 3 * 8 + 2 * 4 + 2 * 8 + 5 * 8 + 5 * 8 + 7 * 8,
               "a field was added to SlamStats: add it to VisitStats");
 template <class S, class F>
 void VisitStats(S& s, F&& f) {
@@ -165,7 +165,7 @@ void VisitStats(S& s, F&& f) {
   for (size_t* v : {&s.ba_runs, &s.up_measured, &s.up_refused}) f(*v);
   for (int* v : {&s.loops_detected, &s.loops_closed}) f(*v);
   for (double* v : {&s.loop_s, &s.sum_or_fraction}) f(*v);
-  for (size_t* v : {&s.tracking_rejected, &s.landmarks_culled, &s.lidar_on_mask, &s.keyframes_culled,
+  for (size_t* v : {&s.tracking_rejected, &s.landmarks_culled, &s.landmarks_below_road, &s.lidar_on_mask, &s.keyframes_culled,
                     &s.relocalisation_attempts, &s.frames_relocalised, &s.frames_bootstrapped, &s.segments_merged,
                     &s.segments_rejoined})
     f(*v);
@@ -216,6 +216,9 @@ void SlamSystem::SaveState(BinaryWriter* w) const {
   w->Pod(rejoin_frames_left_);
   w->Matrix(up_sum_);
   w->Pod(up_count_);
+  w->Size(road_samples_.size());
+  for (double d : road_samples_) w->Pod(d);
+  w->Pod(road_below_camera_m_);
   w->Bool(initialised_);
   WriteStamped(w, last_);
   WriteStamped(w, prev_);
@@ -250,6 +253,9 @@ void SlamSystem::LoadState(BinaryReader* r) {
   rejoin_frames_left_ = r->Pod<int>();
   up_sum_ = r->Matrix<Eigen::Vector3d>();
   up_count_ = r->Pod<int>();
+  road_samples_.resize(r->Size(sizeof(double)));
+  for (double& d : road_samples_) d = r->Pod<double>();
+  road_below_camera_m_ = r->Pod<double>();
   initialised_ = r->Bool();
   last_ = ReadStamped(r);
   prev_ = ReadStamped(r);

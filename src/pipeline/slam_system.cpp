@@ -7,6 +7,8 @@
 #include "hdpv/core/progress.h"
 #include "hdpv/depth/depth_accuracy.h"
 #include "hdpv/depth/projection.h"
+#include "hdpv/depth/road.h"
+#include "hdpv/mapping/below_road.h"
 #include "hdpv/mapping/local_ba.h"
 #include "hdpv/mapping/point_creation.h"
 #include "hdpv/tracking/depth_association.h"
@@ -84,6 +86,7 @@ mapping::Keyframe SlamSystem::MakeFrame(const io::Frame& frame, features::FrameF
     }
     scans.push_back(in);
   }
+  MeasureRoad(scans);
   depth::SparseDepth sparse = depth::ProjectScans(scans, camera, options_.depth.projection);
   if (options_.depth.drop_on_mask && extractor_.HasMaskImage()) {
     stats_.lidar_on_mask +=
@@ -191,6 +194,24 @@ void SlamSystem::MeasureUp(const cv::Mat& image, mapping::Keyframe* kf) {
   }
 }
 
+void SlamSystem::MeasureRoad(const std::vector<depth::ScanInput>& scans) {
+  const mapping::BelowRoadOptions& o = options_.mapping.below_road;
+  if (!o.enabled || road_below_camera_m_ > 0) return;
+  if (o.camera_height_m > 0) {
+    road_below_camera_m_ = o.camera_height_m;
+    return;
+  }
+  const std::optional<double> d = depth::RoadBelowCamera(scans, options_.depth.road);
+  if (!d) return;
+  road_samples_.push_back(*d);
+  if (static_cast<int>(road_samples_.size()) < o.road_frames) return;
+  std::vector<double> sorted = road_samples_;
+  std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+  road_below_camera_m_ = sorted[sorted.size() / 2];
+  HDPV_LOG_INFO("road {:.2f} m below the camera (median of {} frames' LiDAR)", road_below_camera_m_,
+                road_samples_.size());
+}
+
 bool SlamSystem::Initialise(mapping::Keyframe frame, const cv::Mat& image, FrameRecord* record) {
   const size_t with_range =
       std::count_if(frame.ranges.begin(), frame.ranges.end(), [](float r) { return r > 0; });
@@ -262,6 +283,10 @@ void SlamSystem::InsertKeyframe(mapping::Keyframe frame, FrameRecord* record) {
   ++stats_.ba_runs;
   stats_.mapping_ms.local_ba += sw.ElapsedMs();
   sw.Reset();
+  if (options_.mapping.below_road.enabled && road_below_camera_m_ > 0) {
+    stats_.landmarks_below_road += static_cast<size_t>(
+        mapping::ResolveLandmarksBelowRoad(map_, kf, road_below_camera_m_, options_.mapping.below_road));
+  }
   if (options_.mapping.cull_keyframes) {
     for (const mapping::Map::CulledKeyframe& culled : map_.CullKeyframes(kf, options_.mapping.keyframe_culling)) {
       if (loop_closer_) loop_closer_->EraseKeyframe(culled.id);

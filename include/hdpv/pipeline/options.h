@@ -6,10 +6,12 @@
 #include "hdpv/core/config.h"
 #include "hdpv/depth/densifier_factory.h"
 #include "hdpv/depth/projection.h"
+#include "hdpv/depth/road.h"
 #include "hdpv/eval/evaluate.h"
 #include "hdpv/features/feature_extractor.h"
 #include "hdpv/features/vertical.h"
 #include "hdpv/io/yuto_dataset.h"
+#include "hdpv/mapping/below_road.h"
 #include "hdpv/mapping/local_ba.h"
 #include "hdpv/mapping/map.h"
 #include "hdpv/mapping/point_creation.h"
@@ -24,6 +26,7 @@ namespace hdpv::pipeline {
 struct DepthStageOptions {
   depth::ProjectionOptions projection;
   depth::DensifierOptions densifier;
+  depth::RoadOptions road;  // the road's depth below the camera (mapping.below_road)
   // Scans are taken at their own times; move their points into the camera
   // frame at the image time with the constant-velocity motion estimate.
   bool motion_compensation = true;
@@ -39,6 +42,7 @@ struct DepthStageOptions {
   void VisitFields(V& v) {
     v.Section("projection", projection);
     v.Section("densifier", densifier);
+    v.Section("road", road);
     v.Field("motion_compensation", motion_compensation,
             "move scan points to the image time with the motion estimate");
     v.Field("drop_on_mask", drop_on_mask,
@@ -80,6 +84,7 @@ struct MappingStageOptions {
   mapping::LandmarkCullingOptions landmark_culling;
   mapping::KeyframeCullingOptions keyframe_culling;
   UpPriorOptions up_prior;
+  mapping::BelowRoadOptions below_road;
   bool cull_keyframes = false;      // ORB-SLAM-style redundant keyframe culling
   // A map (segment) starts only with this many depth points. 50 fix the
   // first keyframe's scale; with the ego vehicle over the near road and the
@@ -94,6 +99,7 @@ struct MappingStageOptions {
     v.Section("landmark_culling", landmark_culling);
     v.Section("keyframe_culling", keyframe_culling);
     v.Section("up_prior", up_prior);
+    v.Section("below_road", below_road);
     v.Field("cull_keyframes", cull_keyframes, "erase redundant keyframes");
     v.Field("min_initial_landmarks", min_initial_landmarks,
             "depth landmarks needed to start a map from one frame");

@@ -82,6 +82,7 @@ struct SlamStats {
   // refused (moving cars and pedestrians among them, and wrong matches), and
   // new landmarks culled for not being found again where the pose puts them.
   size_t tracking_rejected = 0, landmarks_culled = 0;
+  size_t landmarks_below_road = 0;  // landmarks found under the road, moved onto it or erased (mapping.below_road)
   size_t keyframes_culled = 0;  // redundant keyframes erased (mapping.cull_keyframes)
   size_t lidar_on_mask = 0;  // LiDAR returns dropped on masked pixels (depth.drop_on_mask)
   // Lost frames that tracking.relocalisation tried, and those it posed in the
@@ -126,6 +127,8 @@ class SlamSystem {
   const mapping::Map& map() const { return map_; }
   const std::vector<FrameRecord>& records() const { return records_; }
   const SlamStats& stats() const { return stats_; }
+  // The road's depth below the camera (m) mapping.below_road uses; 0 while unknown.
+  double road_below_camera_m() const { return road_below_camera_m_; }
   // Of the landmarks made from features on moving objects (moving_gt), those
   // still in the map.
   size_t MovingLandmarksInMap() const;
@@ -208,6 +211,11 @@ class SlamSystem {
   // Seeds a frame's RANSAC: the run's seed, the frame and which use.
   std::uint64_t FrameSeed(FrameId id, std::uint64_t use) const;
   Eigen::Vector3d up_sum_ = Eigen::Vector3d::Zero();  // world up measurements so far
+  // The road's depth below the camera (mapping.below_road): the median of the
+  // first frames' LiDAR estimates; 0 while unknown.
+  std::vector<double> road_samples_;
+  double road_below_camera_m_ = 0.0;
+  void MeasureRoad(const std::vector<depth::ScanInput>& scans);
   int up_count_ = 0;
   bool initialised_ = false;
   // Last two tracked poses (cam_from_world) and their times, for the motion model.
