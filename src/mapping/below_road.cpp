@@ -1,6 +1,8 @@
 #include "hdpv/mapping/below_road.h"
 
 #include <cmath>
+#include <utility>
+#include <vector>
 
 namespace hdpv::mapping {
 
@@ -23,19 +25,19 @@ bool BelowRoad(const Eigen::Vector3d& p_in_cam, const Eigen::Vector3d& up_in_cam
 
 int ResolveLandmarksBelowRoad(Map& map, KeyframeId kf, double road_below_camera_m, const BelowRoadOptions& options) {
   const Keyframe& k = map.keyframe(kf);
-  const Eigen::Vector3d up = k.up_sigma_rad > 0 ? k.up_in_cam : Eigen::Vector3d::UnitZ();
-  std::vector<LandmarkId> below;
+  const Eigen::Vector3d up = (k.up_sigma_rad > 0 ? k.up_in_cam : Eigen::Vector3d::UnitZ()).normalized();
+  std::vector<std::pair<LandmarkId, Eigen::Vector3d>> below;  // with its position in kf's camera
   for (const LandmarkId id : k.landmarks) {
     if (!id.Valid()) continue;
-    if (static_cast<int>(map.landmark(id).observations.size()) < options.min_observations) continue;
-    if (BelowRoad(k.cam_from_world * map.landmark(id).p_in_world, up, road_below_camera_m, options))
-      below.push_back(id);
+    const Landmark& lm = map.landmark(id);
+    if (static_cast<int>(lm.observations.size()) < options.min_observations) continue;
+    const Eigen::Vector3d p_in_cam = k.cam_from_world * lm.p_in_world;
+    if (BelowRoad(p_in_cam, up, road_below_camera_m, options)) below.emplace_back(id, p_in_cam);
   }
-  const Eigen::Vector3d up_unit = up.normalized();
-  for (const LandmarkId id : below) {
+  for (const auto& [id, p_in_cam] : below) {
     if (options.action == "road") {
-      const Eigen::Vector3d b = (k.cam_from_world * map.landmark(id).p_in_world).normalized();
-      const double down = -up_unit.dot(b);
+      const Eigen::Vector3d b = p_in_cam.normalized();
+      const double down = -up.dot(b);
       if (down > 0.02) {  // the ray meets the road within 50x its depth
         map.MutableLandmark(id).p_in_world = k.WorldFromCam() * (b * (road_below_camera_m / down));
         map.UpdateNormalAndDistance(id);

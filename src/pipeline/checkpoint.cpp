@@ -13,7 +13,7 @@ constexpr char kMagic[8] = {'H', 'D', 'P', 'V', 'C', 'K', 'P', 'T'};
 // 2: no BoW copy per keyframe; 3: landmark descriptors by value; 4: loop graph
 // sizes; 5: keyframe octaves, not keypoints; 6: float bearings and ranges, no uv;
 // 7: keyframes culled; 8, 9: map segments; 10: moving-object counts (moving_gt);
-// 11: the road's depth below the camera and landmarks erased under it.
+// 11: the road's depth below the camera and landmarks found under it.
 constexpr std::uint32_t kVersion = 11;
 // Byte order and word size of the writer: raw doubles are only portable to
 // the same kind of machine.

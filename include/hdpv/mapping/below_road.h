@@ -46,7 +46,7 @@ struct BelowRoadOptions {
 
   template <class V>
   void VisitFields(V& v) {
-    v.Field("enabled", enabled, "erase landmarks that lie under the road (moving cars seen as far points)");
+    v.Field("enabled", enabled, "resolve landmarks that lie under the road (cars ahead and repeated road paint seen as far points)");
     v.Field("camera_height_m", camera_height_m, "road depth below the camera (m); 0 = measure it from the LiDAR");
     v.Field("road_frames", road_frames, "frames with LiDAR whose road depths are averaged (median)");
     v.Field("grade", grade, "road slope tolerated against the camera's horizon");
