@@ -11,10 +11,10 @@
 # ordinary variation between library versions passes. Tighten them when the
 # pipeline gets better; never loosen one to make a change pass without saying
 # why in the commit.
-ate_rmse_m: 0.26       # measured 0.116 m (2026-12-24, local BA window 12 and the averaging z-buffer; 0.175 m before); the dropout copy (SlamE2E.CameraDropoutRejoinsTheMap) shares it: 0.172 m
-rte_percent: 0.64      # measured 0.424 % (sub-trajectories 25..150 m; 0.609 % before)
-rre_deg_per_m: 0.0064  # measured 0.00427 deg/m (0.00373 before the window and z-buffer changes, 0.00439 with the window alone)
-max_abs_scale_error_percent: 0.60  # measured -0.376 % (median over 50 m windows; -0.569 % before)
+ate_rmse_m: 0.26       # measured 0.144 m at b102c8d (landmarks under the road moved onto it; 0.116 m at 7b96424 with the local BA window 12 and the averaging z-buffer, 0.175 m before); the dropout copy (SlamE2E.CameraDropoutRejoinsTheMap) shares it: 0.172 m
+rte_percent: 0.64      # measured 0.492 % at b102c8d (sub-trajectories 25..150 m; 0.424 % at 7b96424, 0.609 % before)
+rre_deg_per_m: 0.0064  # measured 0.00407 deg/m at b102c8d (0.00427 at 7b96424, 0.00373 before the window and z-buffer changes, 0.00439 with the window alone)
+max_abs_scale_error_percent: 0.60  # measured -0.376 % at 7b96424 (median over 50 m windows; -0.569 % before)
 max_frames_lost: 0
 # The ego-vehicle mask found from the sequence: the black band is 20 % of the
 # panorama, the body, rack, LiDAR head and margin another ~23 % (measured 0.430).
