@@ -5,7 +5,10 @@
 #include <cmath>
 #include <cstring>
 #include <opencv2/imgcodecs.hpp>
+#include <memory>
 #include <ostream>
+#include <set>
+#include <unistd.h>
 
 #include "hdpv/core/error.h"
 #include "hdpv/core/fs.h"
@@ -37,38 +40,83 @@ constexpr std::uint64_t kMask = (std::uint64_t{1} << kBits) - 1;
 
 }  // namespace
 
-VoxelAccumulator::VoxelAccumulator(double voxel_m) : voxel_m_(voxel_m) {
+VoxelAccumulator::VoxelAccumulator(double voxel_m)
+    : voxel_m_(voxel_m), tile_voxels_(std::max<std::int64_t>(1, std::llround(kTileM / std::max(voxel_m, 1e-9)))) {
   HDPV_CHECK(voxel_m > 0, "voxel size must be > 0");
+}
+
+namespace {
+
+std::int64_t FloorDiv(std::int64_t a, std::int64_t b) { return a / b - (a % b != 0 && (a < 0) != (b < 0)); }
+
+}  // namespace
+
+VoxelAccumulator::Tile VoxelAccumulator::TileOf(const Eigen::Vector3d& p) const {
+  Tile t;
+  for (int k = 0; k < 3; ++k)
+    t[k] = FloorDiv(static_cast<std::int64_t>(std::floor(p[k] / voxel_m_)), tile_voxels_);
+  return t;
 }
 
 void VoxelAccumulator::Add(const Eigen::Vector3d& p, const std::array<std::uint8_t, 3>& rgb) {
   std::uint64_t key = 0;
+  Tile tile;
   for (int k = 2; k >= 0; --k) {
     const std::int64_t i = static_cast<std::int64_t>(std::floor(p[k] / voxel_m_));
     // +-2^20 voxels: +-105 km at 0.1 m around the local origin.
     HDPV_CHECK(i >= -kHalf && i < kHalf, "point " << p.transpose() << " beyond the voxel grid's extent");
     key = (key << kBits) | (static_cast<std::uint64_t>(i + kHalf) & kMask);
+    tile[k] = FloorDiv(i, tile_voxels_);
   }
-  Sums& s = voxels_[key];
+  Voxels& voxels = tiles_[tile];
+  const size_t before = voxels.size();
+  Sums& s = voxels[key];
+  num_voxels_ += voxels.size() - before;
   s.p += p;
   for (int c = 0; c < 3; ++c) s.rgb[c] += rgb[c];
   ++s.n;
   ++added_;
 }
 
-std::vector<ColouredPoint> VoxelAccumulator::Points() const {
-  std::vector<std::pair<std::uint64_t, const Sums*>> sorted;
-  sorted.reserve(voxels_.size());
-  for (const auto& [key, s] : voxels_) sorted.emplace_back(key, &s);
+void VoxelAccumulator::Append(std::vector<std::pair<std::uint64_t, const Sums*>> sorted,
+                              std::vector<ColouredPoint>* out) {
   std::sort(sorted.begin(), sorted.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
-  std::vector<ColouredPoint> out;
-  out.reserve(sorted.size());
+  out->reserve(out->size() + sorted.size());
   for (const auto& [key, s] : sorted) {
     ColouredPoint q;
     q.p = s->p / s->n;
     for (int c = 0; c < 3; ++c) q.rgb[c] = static_cast<std::uint8_t>((s->rgb[c] + s->n / 2) / s->n);
-    out.push_back(q);
+    out->push_back(q);
   }
+}
+
+std::vector<ColouredPoint> VoxelAccumulator::Points() const {
+  std::vector<std::pair<std::uint64_t, const Sums*>> all;
+  all.reserve(num_voxels_);
+  for (const auto& [tile, voxels] : tiles_)
+    for (const auto& [key, s] : voxels) all.emplace_back(key, &s);
+  std::vector<ColouredPoint> out;
+  Append(std::move(all), &out);
+  return out;
+}
+
+std::vector<ColouredPoint> VoxelAccumulator::Take(const Tile& tile) {
+  std::vector<ColouredPoint> out;
+  const auto it = tiles_.find(tile);
+  if (it == tiles_.end()) return out;
+  std::vector<std::pair<std::uint64_t, const Sums*>> voxels;
+  voxels.reserve(it->second.size());
+  for (const auto& [key, s] : it->second) voxels.emplace_back(key, &s);
+  Append(std::move(voxels), &out);
+  num_voxels_ -= it->second.size();
+  tiles_.erase(it);
+  return out;
+}
+
+std::vector<VoxelAccumulator::Tile> VoxelAccumulator::Tiles() const {
+  std::vector<Tile> out;
+  out.reserve(tiles_.size());
+  for (const auto& [tile, voxels] : tiles_) out.push_back(tile);
   return out;
 }
 
@@ -102,90 +150,295 @@ class PanoramaCache {
 
 }  // namespace
 
-LidarMap BuildLidarMap(const io::YutoDataset& dataset, const io::Trajectory& world_from_cam,
-                       const LidarMapOptions& options, const geometry::Sim3d& out_from_world,
-                       const cv::Mat& usable, bool colour) {
+namespace {
+
+// A scan's pose in one map: the camera at the scan's time, and the panorama
+// nearest in time for the colour.
+struct ScanPose {
+  bool valid = false;
+  geometry::Rigid3d world_from_cam;
+  geometry::Rigid3d pano_from_cam;
+  int frame = -1;  // of the nearest panorama
+};
+
+std::vector<ScanPose> ScanPoses(const io::YutoDataset& dataset, const io::Trajectory& world_from_cam,
+                                const std::vector<double>& stamps, double max_pose_gap_s) {
+  std::vector<ScanPose> poses(dataset.NumScans());
+  size_t seg = 0;  // world_from_cam[seg].t <= t < world_from_cam[seg + 1].t
+  for (size_t k = 0; k < dataset.NumScans(); ++k) {
+    const double t = dataset.scan_timestamp_ns(k) * 1e-9;
+    if (world_from_cam.size() < 2 || t < world_from_cam.front().t || t > world_from_cam.back().t) continue;
+    while (seg + 2 < world_from_cam.size() && world_from_cam[seg + 1].t <= t) ++seg;
+    const io::StampedPose& a = world_from_cam[seg];
+    const io::StampedPose& b = world_from_cam[seg + 1];
+    if (b.t - a.t > max_pose_gap_s) continue;
+    const double w = (t - a.t) / std::max(1e-12, b.t - a.t);
+    ScanPose& p = poses[k];
+    p.valid = true;
+    p.world_from_cam = geometry::Interpolate(a.world_from_cam, b.world_from_cam, w);
+    const io::StampedPose& nearest = w < 0.5 ? a : b;
+    p.pano_from_cam = nearest.world_from_cam.Inverse() * p.world_from_cam;
+    p.frame = FrameAt(stamps, nearest.t);
+  }
+  return poses;
+}
+
+using Tile = VoxelAccumulator::Tile;
+
+std::vector<Tile> Neighbourhood(const Tile& t) {
+  std::vector<Tile> n;
+  n.reserve(27);
+  for (std::int64_t dz = -1; dz <= 1; ++dz)
+    for (std::int64_t dy = -1; dy <= 1; ++dy)
+      for (std::int64_t dx = -1; dx <= 1; ++dx) n.push_back({t[0] + dx, t[1] + dy, t[2] + dz});
+  return n;
+}
+
+// Cloud-to-cloud distance of map 0 against map 1, tile by tile: a tile's
+// points are measured once it and its neighbours are final, against map 1's
+// points in the tile grown by kMarginM.
+class TiledDistance {
+ public:
+  static constexpr double kMarginM = 8.0;
+  explicit TiledDistance(const std::map<Tile, size_t>* last_touch) : last_touch_(last_touch) {}
+
+  void Flushed(const Tile& t, std::vector<Eigen::Vector3d> compared, std::vector<Eigen::Vector3d> reference) {
+    Held& h = held_[t];
+    h.compared = std::move(compared);
+    h.reference = std::move(reference);
+    flushed_.insert(t);
+  }
+  // Measures whatever became ready around `tiles` (all when everything is final).
+  void Measure(const std::vector<Tile>& tiles, bool all_final, double tile_m) {
+    std::set<Tile> around;
+    for (const Tile& t : tiles)
+      for (const Tile& n : Neighbourhood(t)) around.insert(n);
+    for (const Tile& t : around) {
+      const auto it = held_.find(t);
+      if (it == held_.end() || it->second.measured) continue;
+      bool ready = true;
+      for (const Tile& n : Neighbourhood(t)) ready = ready && (all_final || Final(n));
+      if (!ready) continue;
+      Held& h = it->second;
+      std::vector<Eigen::Vector3d> reference;
+      for (const Tile& n : Neighbourhood(t)) {
+        const auto r = held_.find(n);
+        if (r == held_.end()) continue;
+        for (const Eigen::Vector3d& p : r->second.reference)
+          if (Near(p, t, tile_m)) reference.push_back(p);
+      }
+      eval::AddCloudDistances(h.compared, reference, 6, &nn_, &plane_);
+      h.measured = true;
+      std::vector<Eigen::Vector3d>().swap(h.compared);
+    }
+    // A tile's reference points go once every neighbour was measured.
+    for (const Tile& t : around) {
+      const auto it = held_.find(t);
+      if (it == held_.end() || !it->second.measured) continue;
+      bool done = true;
+      for (const Tile& n : Neighbourhood(t)) {
+        const auto r = held_.find(n);
+        done = done && (r != held_.end() ? r->second.measured : (all_final || Final(n)));
+      }
+      if (done) held_.erase(it);
+    }
+  }
+  eval::CloudDistance Result() const { return eval::Summarise(nn_, plane_); }
+
+ private:
+  struct Held {
+    std::vector<Eigen::Vector3d> compared, reference;
+    bool measured = false;
+  };
+  // No scan can add to it any more: written, or never reached by a scan.
+  bool Final(const Tile& t) const { return flushed_.count(t) > 0 || last_touch_->count(t) == 0; }
+  static bool Near(const Eigen::Vector3d& p, const Tile& t, double tile_m) {
+    for (int k = 0; k < 3; ++k) {
+      const double lo = t[k] * tile_m - kMarginM, hi = (t[k] + 1) * tile_m + kMarginM;
+      if (p[k] < lo || p[k] > hi) return false;
+    }
+    return true;
+  }
+  const std::map<Tile, size_t>* last_touch_;
+  std::map<Tile, Held> held_;
+  std::set<Tile> flushed_;
+  eval::DistanceHistogram nn_, plane_;
+};
+
+}  // namespace
+
+LidarMapsResult BuildLidarMaps(const io::YutoDataset& dataset, const std::vector<LidarMapSpec>& specs,
+                               const LidarMapOptions& options, const cv::Mat& usable, bool distance) {
   options.Check();
+  HDPV_CHECK(!distance || specs.size() >= 2, "the distance needs two maps");
   const auto start = std::chrono::steady_clock::now();
-  LidarMap map;
-  LidarMapStats& st = map.stats;
-  VoxelAccumulator voxels(options.voxel_m);
+  const size_t m_count = specs.size();
+  LidarMapsResult result;
+  result.stats.resize(m_count);
   const std::vector<double> stamps = dataset.Timestamps();
   const geometry::Rigid3d cam_from_lidar = dataset.cam_from_lidar();
   const geometry::EquirectCamera camera(dataset.image_width(), dataset.image_height());
   const Eigen::Vector3d box_lo(options.vehicle_box_min.data()), box_hi(options.vehicle_box_max.data());
-  PanoramaCache panoramas(dataset);
   const std::array<std::uint8_t, 3> grey{128, 128, 128};
-  colour = colour && options.colour;
-  size_t seg = 0;  // world_from_cam[seg].t <= t < world_from_cam[seg + 1].t
+
+  std::vector<std::vector<ScanPose>> poses;
+  std::vector<VoxelAccumulator> voxels;
+  std::vector<std::unique_ptr<PlyCloudWriter>> writers;
+  std::vector<std::unique_ptr<PanoramaCache>> panoramas;
+  for (const LidarMapSpec& s : specs) {
+    HDPV_CHECK(s.world_from_cam != nullptr, "a LiDAR map needs a trajectory");
+    poses.push_back(ScanPoses(dataset, *s.world_from_cam, stamps, options.max_pose_gap_s));
+    voxels.emplace_back(options.voxel_m);
+    writers.push_back(s.ply.empty() ? nullptr : std::make_unique<PlyCloudWriter>(s.ply, s.comment, s.out_from_build));
+    panoramas.push_back(std::make_unique<PanoramaCache>(dataset));
+  }
+  // The last scan that can reach each tile: every return lies within
+  // max_range_m of its camera (times the build frame's scale).
+  std::map<Tile, size_t> last_touch;
   for (size_t k = 0; k < dataset.NumScans(); ++k) {
-    const double t = dataset.scan_timestamp_ns(k) * 1e-9;
-    if (world_from_cam.size() < 2 || t < world_from_cam.front().t || t > world_from_cam.back().t) {
-      ++st.scans_outside;
-      continue;
-    }
-    while (seg + 2 < world_from_cam.size() && world_from_cam[seg + 1].t <= t) ++seg;
-    const io::StampedPose& a = world_from_cam[seg];
-    const io::StampedPose& b = world_from_cam[seg + 1];
-    if (b.t - a.t > options.max_pose_gap_s) {
-      ++st.scans_outside;
-      continue;
-    }
-    const double w = (t - a.t) / std::max(1e-12, b.t - a.t);
-    const geometry::Rigid3d world_from_cam_t = geometry::Interpolate(a.world_from_cam, b.world_from_cam, w);
-    const io::StampedPose& nearest = w < 0.5 ? a : b;
-    const geometry::Rigid3d pano_from_cam_t = nearest.world_from_cam.Inverse() * world_from_cam_t;
-    const cv::Mat& image = colour ? panoramas.Get(FrameAt(stamps, nearest.t)) : cv::Mat();
-    const bool has_image = !image.empty() && image.cols == camera.width() && image.rows == camera.height();
-    core::ThrowIfInterrupted("while building the LiDAR map");
-    const io::LidarScan scan = io::ReadLidarScan(dataset.scan_path(k));
-    ++st.scans_used;
-    for (const pcl::PointXYZI& q : scan.points->points) {
-      const Eigen::Vector3d p_in_cam = cam_from_lidar * Eigen::Vector3d(q.x, q.y, q.z);
-      const double range = p_in_cam.norm();
-      if (range < options.min_range_m || range > options.max_range_m) {
-        ++st.returns_range;
-        continue;
-      }
-      if ((p_in_cam.array() >= box_lo.array()).all() && (p_in_cam.array() <= box_hi.array()).all()) {
-        ++st.returns_vehicle;
-        continue;
-      }
-      std::array<std::uint8_t, 3> rgb = grey;
-      Eigen::Vector2d uv;
-      if (has_image && camera.Project(Eigen::Vector3d(pano_from_cam_t * p_in_cam), &uv)) {
-        const int r = camera.Row(uv.y()), c = camera.Col(uv.x());
-        if (usable.empty() || usable.size() != image.size() || usable.at<std::uint8_t>(r, c) != 0) {
-          const cv::Vec3b bgr = image.at<cv::Vec3b>(r, c);
-          rgb = {bgr[2], bgr[1], bgr[0]};
-        }
-      }
-      voxels.Add(out_from_world * (world_from_cam_t * p_in_cam), rgb);
-      ++st.returns_used;
+    for (size_t m = 0; m < m_count; ++m) {
+      if (!poses[m][k].valid) continue;
+      const Eigen::Vector3d c = specs[m].build_from_world * poses[m][k].world_from_cam.translation;
+      const Eigen::Vector3d r = Eigen::Vector3d::Constant(specs[m].build_from_world.scale * options.max_range_m + 1e-6);
+      const Tile lo = voxels[m].TileOf(c - r), hi = voxels[m].TileOf(c + r);
+      for (std::int64_t z = lo[2]; z <= hi[2]; ++z)
+        for (std::int64_t y = lo[1]; y <= hi[1]; ++y)
+          for (std::int64_t x = lo[0]; x <= hi[0]; ++x) last_touch[{x, y, z}] = k;
     }
   }
-  map.points = voxels.Points();
-  st.points = map.points.size();
-  st.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  return map;
+  std::vector<std::vector<Tile>> final_after(dataset.NumScans());
+  for (const auto& [tile, k] : last_touch) final_after[k].push_back(tile);
+  const double tile_m = voxels.empty() ? VoxelAccumulator::kTileM : voxels.front().tile_m();
+  TiledDistance c2c(&last_touch);
+  const auto flush = [&](const std::vector<Tile>& tiles, bool all_final) {
+    for (const Tile& t : tiles) {
+      std::vector<std::vector<Eigen::Vector3d>> positions(m_count);
+      for (size_t m = 0; m < m_count; ++m) {
+        for (const ColouredPoint& q : voxels[m].Take(t)) {
+          if (writers[m]) writers[m]->Add(q);
+          if (distance && m < 2) positions[m].push_back(q.p);
+          ++result.stats[m].points;
+        }
+      }
+      if (distance) c2c.Flushed(t, std::move(positions[0]), std::move(positions[1]));
+    }
+    if (distance) c2c.Measure(tiles, all_final, tile_m);
+  };
+
+  for (size_t k = 0; k < dataset.NumScans(); ++k) {
+    bool any = false;
+    for (size_t m = 0; m < m_count; ++m) {
+      any = any || poses[m][k].valid;
+      if (!poses[m][k].valid) ++result.stats[m].scans_outside;
+    }
+    if (any) {
+      core::ThrowIfInterrupted("while building the LiDAR map");
+      const io::LidarScan scan = io::ReadLidarScan(dataset.scan_path(k));
+      std::vector<const cv::Mat*> images(m_count, nullptr);
+      for (size_t m = 0; m < m_count; ++m) {
+        if (!poses[m][k].valid) continue;
+        ++result.stats[m].scans_used;
+        if (!(specs[m].colour && options.colour)) continue;
+        const cv::Mat& image = panoramas[m]->Get(poses[m][k].frame);
+        if (!image.empty() && image.cols == camera.width() && image.rows == camera.height()) images[m] = &image;
+      }
+      for (const pcl::PointXYZI& q : scan.points->points) {
+        const Eigen::Vector3d p_in_cam = cam_from_lidar * Eigen::Vector3d(q.x, q.y, q.z);
+        const double range = p_in_cam.norm();
+        const bool out_of_range = range < options.min_range_m || range > options.max_range_m;
+        const bool on_vehicle = !out_of_range && (p_in_cam.array() >= box_lo.array()).all() &&
+                                (p_in_cam.array() <= box_hi.array()).all();
+        for (size_t m = 0; m < m_count; ++m) {
+          const ScanPose& pose = poses[m][k];
+          if (!pose.valid) continue;
+          LidarMapStats& st = result.stats[m];
+          if (out_of_range || on_vehicle) {
+            ++(out_of_range ? st.returns_range : st.returns_vehicle);
+            continue;
+          }
+          std::array<std::uint8_t, 3> rgb = grey;
+          Eigen::Vector2d uv;
+          if (images[m] && camera.Project(Eigen::Vector3d(pose.pano_from_cam * p_in_cam), &uv)) {
+            const int r = camera.Row(uv.y()), c = camera.Col(uv.x());
+            if (usable.empty() || usable.size() != images[m]->size() || usable.at<std::uint8_t>(r, c) != 0) {
+              const cv::Vec3b bgr = images[m]->at<cv::Vec3b>(r, c);
+              rgb = {bgr[2], bgr[1], bgr[0]};
+            }
+          }
+          voxels[m].Add(specs[m].build_from_world * (pose.world_from_cam * p_in_cam), rgb);
+          ++st.returns_used;
+        }
+      }
+      for (size_t m = 0; m < m_count; ++m)
+        result.stats[m].peak_voxels = std::max(result.stats[m].peak_voxels, voxels[m].NumVoxels());
+    }
+    flush(final_after[k], false);
+  }
+  // Whatever is left (none, by the schedule) goes last, in tile order.
+  std::set<Tile> left;
+  for (const VoxelAccumulator& v : voxels)
+    for (const Tile& t : v.Tiles()) left.insert(t);
+  flush(std::vector<Tile>(left.begin(), left.end()), true);
+  if (distance) {
+    std::vector<Tile> all;
+    for (const auto& [tile, k] : last_touch) all.push_back(tile);
+    c2c.Measure(all, true, tile_m);
+    result.c2c = c2c.Result();
+  }
+  for (auto& w : writers)
+    if (w) w->Commit();
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  for (LidarMapStats& st : result.stats) st.seconds = seconds;
+  return result;
+}
+
+PlyCloudWriter::PlyCloudWriter(std::filesystem::path path, std::string comment,
+                               const geometry::Sim3d& out_from_points)
+    : path_(std::move(path)),
+      body_(path_.string() + ".body-" + std::to_string(::getpid())),
+      comment_(std::move(comment)),
+      out_from_points_(out_from_points),
+      out_(body_, std::ios::binary | std::ios::trunc) {
+  if (!out_) throw InputError(body_.string() + ": cannot open for writing");
+}
+
+PlyCloudWriter::~PlyCloudWriter() {
+  out_.close();
+  std::error_code ignored;
+  std::filesystem::remove(body_, ignored);
+}
+
+void PlyCloudWriter::Add(const ColouredPoint& q) {
+  // Little-endian hosts only (x86-64, arm64): the bytes are written as they are.
+  char record[3 * sizeof(double) + 3];
+  const Eigen::Vector3d p = out_from_points_ * q.p;
+  std::memcpy(record, p.data(), 3 * sizeof(double));
+  std::memcpy(record + 3 * sizeof(double), q.rgb.data(), 3);
+  out_.write(record, sizeof(record));
+  ++count_;
+}
+
+void PlyCloudWriter::Commit() {
+  HDPV_CHECK(!committed_, "PlyCloudWriter committed twice");
+  out_.close();
+  if (out_.fail()) throw InputError(body_.string() + ": write failed");
+  std::ifstream body(body_, std::ios::binary);
+  if (!body) throw InputError(body_.string() + ": cannot read back");
+  core::WriteFileAtomically(path_, [&](std::ostream& out) {
+    out << "ply\nformat binary_little_endian 1.0\ncomment " << comment_ << "\nelement vertex " << count_
+        << "\nproperty double x\nproperty double y\nproperty double z\nproperty uchar red\nproperty uchar "
+           "green\n"
+           "property uchar blue\nend_header\n";
+    if (count_ > 0) out << body.rdbuf();
+  });
+  committed_ = true;
 }
 
 void WriteCloudPly(const std::filesystem::path& path, const std::vector<ColouredPoint>& points,
                    const std::string& comment, const geometry::Sim3d& out_from_points) {
-  core::WriteFileAtomically(path, [&](std::ostream& out) {
-    out << "ply\nformat binary_little_endian 1.0\ncomment " << comment << "\nelement vertex " << points.size()
-        << "\nproperty double x\nproperty double y\nproperty double z\nproperty uchar red\nproperty uchar "
-           "green\n"
-           "property uchar blue\nend_header\n";
-    char record[3 * sizeof(double) + 3];
-    for (const ColouredPoint& q : points) {
-      // Little-endian hosts only (x86-64, arm64): the bytes are written as they are.
-      const Eigen::Vector3d p = out_from_points * q.p;
-      std::memcpy(record, p.data(), 3 * sizeof(double));
-      std::memcpy(record + 3 * sizeof(double), q.rgb.data(), 3);
-      out.write(record, sizeof(record));
-    }
-  });
+  PlyCloudWriter writer(path, comment, out_from_points);
+  for (const ColouredPoint& q : points) writer.Add(q);
+  writer.Commit();
 }
 
 }  // namespace hdpv::pipeline

@@ -347,14 +347,6 @@ struct LidarMapSummary {
   double mb = 0;  // map_lidar.ply's size
 };
 
-std::vector<Eigen::Vector3d> Positions(const geometry::Sim3d& to_from_from,
-                                       const std::vector<ColouredPoint>& points) {
-  std::vector<Eigen::Vector3d> p;
-  p.reserve(points.size());
-  for (const ColouredPoint& q : points) p.push_back(to_from_from * q.p);
-  return p;
-}
-
 std::optional<LidarMapSummary> WriteLidarMaps(const RunOutput& out, const SlamOptions& options,
                                               const io::YutoDataset& dataset, const io::Trajectory& est,
                                               const RunEvaluation& e,
@@ -365,35 +357,43 @@ std::optional<LidarMapSummary> WriteLidarMaps(const RunOutput& out, const SlamOp
   LidarMapSummary r;
   const bool utm = options.output.frame == "utm";
   const std::string voxel = ", voxel " + Num(options.lidar_map.voxel_m) + " m";
-  const LidarMap map = BuildLidarMap(dataset, est, options.lidar_map, geometry::Sim3d(), usable);
-  r.est = map.stats;
-  WriteCloudPly(out.File("map_lidar.ply"), map.points,
-                std::string("hdpv registered LiDAR map from the estimated trajectory, ") +
-                    (utm ? "UTM (anchored at the first reference pose)" : "SLAM world frame") + voxel,
-                geometry::Sim3d(out_from_world.value_or(geometry::Rigid3d())));
-  r.mb = std::filesystem::file_size(out.File("map_lidar.ply")) / 1e6;
+  const geometry::Sim3d out_from_est(out_from_world.value_or(geometry::Rigid3d()));
+  std::vector<LidarMapSpec> specs(1);
+  specs[0].world_from_cam = &est;
+  specs[0].ply = out.File("map_lidar.ply");
+  specs[0].comment = std::string("hdpv registered LiDAR map from the estimated trajectory, ") +
+                     (utm ? "UTM (anchored at the first reference pose)" : "SLAM world frame") + voxel;
+  specs[0].out_from_build = out_from_est;
   if (e.ev) {
-    // The reference-pose map, built in the reference's local frame, is
-    // written where the estimate's is: the SLAM world (through the ATE
-    // alignment) or UTM.
-    const LidarMap gt = BuildLidarMap(dataset, e.gt, options.lidar_map, geometry::Sim3d(), usable, false);
-    r.gt = gt.stats;
+    // With reference poses both maps are built in the reference's local
+    // frame (the estimate through the ATE alignment), so that they share
+    // their tiles and can be compared; the reference-pose map is written
+    // where the estimate's is: the SLAM world (through the ATE alignment) or
+    // UTM.
     const geometry::Sim3d& gt_from_est = e.ev->ate.gt_from_est;
-    r.c2c = eval::CloudToCloud(Positions(gt_from_est, map.points), Positions(geometry::Sim3d(), gt.points));
-    const geometry::Sim3d out_from_gt =
-        utm ? geometry::Sim3d(1.0, Eigen::Quaterniond::Identity(), dataset.origin_enh())
-            : gt_from_est.Inverse();
-    WriteCloudPly(out.File("map_lidar_gt.ply"), gt.points,
-                  std::string("hdpv registered LiDAR map from the reference poses, ") +
-                      (utm ? "UTM" : "SLAM world frame (through the ATE alignment)") + voxel,
-                  out_from_gt);
+    specs[0].build_from_world = gt_from_est;
+    specs[0].out_from_build = out_from_est * gt_from_est.Inverse();
+    LidarMapSpec gt;
+    gt.world_from_cam = &e.gt;
+    gt.colour = false;
+    gt.ply = out.File("map_lidar_gt.ply");
+    gt.comment = std::string("hdpv registered LiDAR map from the reference poses, ") +
+                 (utm ? "UTM" : "SLAM world frame (through the ATE alignment)") + voxel;
+    gt.out_from_build = utm ? geometry::Sim3d(1.0, Eigen::Quaterniond::Identity(), dataset.origin_enh())
+                            : gt_from_est.Inverse();
+    specs.push_back(gt);
   }
+  const LidarMapsResult maps = BuildLidarMaps(dataset, specs, options.lidar_map, usable, specs.size() == 2);
+  r.est = maps.stats[0];
+  if (specs.size() == 2) r.gt = maps.stats[1];
+  r.c2c = maps.c2c;
+  r.mb = std::filesystem::file_size(out.File("map_lidar.ply")) / 1e6;
   r.seconds = sw.ElapsedMs() / 1000.0;
   HDPV_LOG_INFO(
-      "LiDAR map: {} scans, {} returns -> {} points ({} on the vehicle, {} out of range), {:.1f} MB, "
-      "{:.1f} s{}",
-      r.est.scans_used, r.est.returns_used, r.est.points, r.est.returns_vehicle, r.est.returns_range, r.mb,
-      r.seconds,
+      "LiDAR map: {} scans, {} returns -> {} points ({} on the vehicle, {} out of range; at most {} held at once), "
+      "{:.1f} MB, {:.1f} s{}",
+      r.est.scans_used, r.est.returns_used, r.est.points, r.est.returns_vehicle, r.est.returns_range,
+      r.est.peak_voxels, r.mb, r.seconds,
       r.c2c ? fmt::format("; to the reference-pose map: median {:.3f} m, 95 % {:.3f} m", r.c2c->median_m,
                           r.c2c->p95_m)
             : std::string());

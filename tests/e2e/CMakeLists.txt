@@ -3,7 +3,7 @@
 # determinism, and the CLI's handling of bad input.
 if(TARGET hdpv_slam AND TARGET hdpv_sim_app)
   hdpv_add_test(hdpv_e2e_tests SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/slam_e2e_test.cpp
-                DEPS yaml-cpp hdpv::core ${OpenCV_LIBS} TIMEOUT 1500 LABELS e2e threads)
+                DEPS yaml-cpp hdpv::core hdpv::eval ${OpenCV_LIBS} TIMEOUT 1500 LABELS e2e threads)
   target_include_directories(hdpv_e2e_tests SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
   add_dependencies(hdpv_e2e_tests hdpv_slam hdpv_sim_app)
   if(TARGET hdpv_depth_app)

@@ -5,6 +5,11 @@
 #include <cmath>
 #include <yaml-cpp/yaml.h>
 
+#include <Eigen/Core>
+#include <cstring>
+
+#include "hdpv/eval/cloud_distance.h"
+
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
@@ -23,6 +28,23 @@
 namespace fs = std::filesystem;
 
 namespace {
+
+// x y z of a binary PLY written by hdpv (double x y z, uchar r g b).
+std::vector<Eigen::Vector3d> ReadPlyPositions(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::string line;
+  size_t n = 0;
+  while (std::getline(in, line) && line != "end_header")
+    if (line.rfind("element vertex ", 0) == 0) n = std::stoul(line.substr(15));
+  std::vector<Eigen::Vector3d> p(n);
+  for (size_t i = 0; i < n; ++i) {
+    char record[27];
+    in.read(record, sizeof(record));
+    std::memcpy(p[i].data(), record, 24);
+  }
+  EXPECT_TRUE(in) << path;
+  return p;
+}
 
 const fs::path kWork = HDPV_E2E_WORK_DIR;
 const fs::path kBin = HDPV_BIN_DIR;
@@ -141,6 +163,19 @@ TEST(SlamE2E, AccuracyWithinRegressionThresholds) {
   EXPECT_LE(JsonNumber(m, "c2c_plane_median_m"), t["lidar_map_c2c_plane_median_m"].as<double>());
   EXPECT_LE(JsonNumber(m, "c2c_plane_p95_m"), t["lidar_map_c2c_plane_p95_m"].as<double>());
   EXPECT_GT(JsonNumber(m, "points"), 1000);
+  {
+    // The maps are written tile by tile and measured tile by tile: the
+    // figures are those of the whole files measured at once.
+    const std::vector<Eigen::Vector3d> est = ReadPlyPositions(out / "map_lidar.ply"),
+                                       ref = ReadPlyPositions(out / "map_lidar_gt.ply");
+    EXPECT_EQ(static_cast<double>(est.size()), JsonNumber(m, "points"));
+    EXPECT_EQ(static_cast<double>(ref.size()), JsonNumber(m, "reference_points"));
+    const hdpv::eval::CloudDistance whole = hdpv::eval::CloudToCloud(est, ref);
+    EXPECT_NEAR(JsonNumber(m, "c2c_median_m"), whole.median_m, 1e-5 * whole.median_m + 1e-7);
+    EXPECT_NEAR(JsonNumber(m, "c2c_p95_m"), whole.p95_m, 1e-5 * whole.p95_m + 1e-7);
+    EXPECT_NEAR(JsonNumber(m, "c2c_plane_median_m"), whole.plane_median_m, 1e-5 * whole.plane_median_m + 1e-7);
+    EXPECT_NEAR(JsonNumber(m, "c2c_mean_m"), whole.mean_m, 1e-5 * whole.mean_m + 1e-7);
+  }
   // KITTI: one 12-value line per tracked frame, as many times.
   const std::string kitti = Read(out / "trajectory_kitti.txt");
   EXPECT_EQ(std::count(kitti.begin(), kitti.end(), '\n'), JsonNumber(m, "frames_tracked"));

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <random>
 
 namespace hdpv::eval {
@@ -61,6 +63,45 @@ TEST(CloudToCloud, EmptyAndUtmSized) {
   for (auto& p : a) p += utm;
   for (auto& p : b) p += utm;
   EXPECT_NEAR(CloudToCloud(a, b).median_m, 0.01, 1e-5);
+}
+
+
+TEST(DistanceHistogram, QuantilesWithinTheirResolutionAndExactMean) {
+  std::mt19937 rng(3);
+  std::lognormal_distribution<double> ln(-2.0, 1.5);
+  DistanceHistogram h;
+  std::vector<double> d;
+  double sum = 0;
+  for (int i = 0; i < 20001; ++i) {
+    d.push_back(i % 97 == 0 ? 0.0 : ln(rng));
+    sum += d.back();
+    h.Add(d.back());
+  }
+  std::vector<double> sorted = d;
+  std::sort(sorted.begin(), sorted.end());
+  for (const double f : {0.0, 0.05, 0.5, 0.95, 1.0}) {
+    const double exact = sorted[static_cast<size_t>(std::floor(f * (sorted.size() - 1) + 0.5))];
+    EXPECT_NEAR(h.Quantile(f), exact, 1e-5 * exact) << f;
+  }
+  EXPECT_EQ(h.Quantile(0.0), 0.0);  // the zeros
+  EXPECT_DOUBLE_EQ(h.Mean(), sum / d.size());
+  EXPECT_EQ(h.count(), d.size());
+  EXPECT_EQ(DistanceHistogram().Quantile(0.5), 0.0);
+  EXPECT_THROW(h.Add(-1.0), std::exception);
+}
+
+TEST(CloudToCloud, SplitIntoPartsGivesTheSameSummary) {
+  // The streamed LiDAR map adds its tiles' distances one part at a time.
+  const auto compared = Wall(0.02, 0.033), reference = Wall(0);
+  DistanceHistogram nn, plane;
+  const size_t half = compared.size() / 2;
+  AddCloudDistances({compared.begin(), compared.begin() + half}, reference, 6, &nn, &plane);
+  AddCloudDistances({compared.begin() + half, compared.end()}, reference, 6, &nn, &plane);
+  const CloudDistance a = Summarise(nn, plane), b = CloudToCloud(compared, reference);
+  EXPECT_EQ(a.points, b.points);
+  EXPECT_EQ(a.median_m, b.median_m);
+  EXPECT_EQ(a.plane_p95_m, b.plane_p95_m);
+  EXPECT_NEAR(a.mean_m, b.mean_m, 1e-15);
 }
 
 }  // namespace

@@ -2,7 +2,10 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 
@@ -47,6 +50,41 @@ TEST(VoxelAccumulator, RefusesPointsBeyondItsExtent) {
   EXPECT_THROW(acc.Add({4.8e6, 0, 0}, Rgb{}), ContractError);  // a UTM northing: build locally, move when writing
 }
 
+TEST(VoxelAccumulator, TilesTakenOneByOneGiveEveryCentroidOnce) {
+  VoxelAccumulator acc(0.25);
+  EXPECT_DOUBLE_EQ(acc.tile_m(), 32.0);  // 128 voxels
+  std::vector<Eigen::Vector3d> p;
+  for (int i = 0; i < 3000; ++i) p.emplace_back(std::sin(0.7 * i) * 90, std::cos(1.3 * i) * 70, (i % 50) * 0.3 - 7);
+  for (const auto& q : p) acc.Add(q, Rgb{});
+  const std::vector<ColouredPoint> all = acc.Points();
+  const auto tiles = acc.Tiles();
+  EXPECT_GT(tiles.size(), 20u);
+  EXPECT_TRUE(std::is_sorted(tiles.begin(), tiles.end()));
+  std::vector<ColouredPoint> taken;
+  for (const auto& t : tiles) {
+    const std::vector<ColouredPoint> in_tile = acc.Take(t);
+    EXPECT_FALSE(in_tile.empty());
+    for (const ColouredPoint& q : in_tile) EXPECT_EQ(acc.TileOf(q.p), t);  // a centroid stays in its voxel
+    taken.insert(taken.end(), in_tile.begin(), in_tile.end());
+    EXPECT_TRUE(acc.Take(t).empty());  // gone
+  }
+  EXPECT_EQ(acc.NumVoxels(), 0u);
+  ASSERT_EQ(taken.size(), all.size());
+  const auto by_position = [](const ColouredPoint& a, const ColouredPoint& b) {
+    return std::lexicographical_compare(a.p.data(), a.p.data() + 3, b.p.data(), b.p.data() + 3);
+  };
+  std::vector<ColouredPoint> sorted_all = all;
+  std::sort(sorted_all.begin(), sorted_all.end(), by_position);
+  std::sort(taken.begin(), taken.end(), by_position);
+  for (size_t i = 0; i < taken.size(); ++i) EXPECT_EQ(taken[i].p, sorted_all[i].p) << i;
+}
+
+TEST(VoxelAccumulator, TileOfFloorsNegativeCoordinates) {
+  VoxelAccumulator acc(0.5);  // tiles of 64 voxels, 32 m
+  EXPECT_EQ(acc.TileOf({0.0, 31.99, 32.0}), (VoxelAccumulator::Tile{0, 0, 1}));
+  EXPECT_EQ(acc.TileOf({-0.01, -32.0, -32.01}), (VoxelAccumulator::Tile{-1, -1, -2}));
+}
+
 TEST(LidarMapOptions, ChecksNameTheKey) {
   LidarMapOptions o;
   EXPECT_NO_THROW(o.Check());
@@ -83,6 +121,19 @@ TEST(WriteCloudPly, BinaryRecordsReadBack) {
   }
   EXPECT_EQ(in.peek(), std::char_traits<char>::eof());
   std::filesystem::remove(path);
+}
+
+TEST(PlyCloudWriter, NothingIsLeftUncommitted) {
+  const std::filesystem::path path = ::testing::TempDir() + "hdpv_cloud_uncommitted.ply";
+  std::filesystem::remove(path);
+  {
+    PlyCloudWriter w(path, "never committed", geometry::Sim3d());
+    w.Add({{1, 2, 3}, Rgb{}});
+    EXPECT_EQ(w.count(), 1u);
+  }
+  EXPECT_FALSE(std::filesystem::exists(path));
+  for (const auto& e : std::filesystem::directory_iterator(path.parent_path()))
+    EXPECT_EQ(e.path().filename().string().find("hdpv_cloud_uncommitted"), std::string::npos) << e.path();
 }
 
 }  // namespace

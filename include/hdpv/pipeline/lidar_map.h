@@ -7,10 +7,15 @@
 #include <array>
 #include <cstdint>
 #include <filesystem>
+#include <fstream>
+#include <map>
+#include <optional>
+#include <string>
 #include <unordered_map>
 #include <vector>
 
 #include "hdpv/core/config.h"
+#include "hdpv/eval/cloud_distance.h"
 #include "hdpv/geometry/sim3.h"
 #include "hdpv/io/trajectory.h"
 #include "hdpv/io/yuto_dataset.h"
@@ -64,16 +69,29 @@ struct ColouredPoint {
 // cloud in memory at once (hundreds of millions of returns on a 7 km run) and
 // refuses extents whose voxel count overflows 32 bits (about 2 km square at
 // 0.1 m); here memory is one entry per occupied voxel. Voxels are aligned to
-// the world origin, as pcl::VoxelGrid's.
+// the world origin, as pcl::VoxelGrid's. They are grouped in cubic tiles of
+// about kTileM (a whole number of voxels), so that a tile no scan can reach
+// any more can be taken out and written while the run goes on.
 class VoxelAccumulator {
  public:
+  static constexpr double kTileM = 32.0;
+  using Tile = std::array<std::int64_t, 3>;  // tile indices x, y, z
+
   explicit VoxelAccumulator(double voxel_m);
   void Add(const Eigen::Vector3d& p, const std::array<std::uint8_t, 3>& rgb);
-  size_t NumVoxels() const { return voxels_.size(); }
+  size_t NumVoxels() const { return num_voxels_; }
   size_t NumAdded() const { return added_; }
+  // The tile holding p (for points beyond the grid's extent, Add throws).
+  Tile TileOf(const Eigen::Vector3d& p) const;
   // Centroids sorted by voxel index (z, y, x), so the output does not
   // depend on the hash table's order.
   std::vector<ColouredPoint> Points() const;
+  // The centroids of one tile (sorted as Points()), which leaves the
+  // accumulator; an empty tile gives none.
+  std::vector<ColouredPoint> Take(const Tile& tile);
+  double tile_m() const { return static_cast<double>(tile_voxels_) * voxel_m_; }
+  // Tiles holding voxels, sorted.
+  std::vector<Tile> Tiles() const;
 
  private:
   struct Sums {
@@ -81,9 +99,12 @@ class VoxelAccumulator {
     std::array<std::uint32_t, 3> rgb{};
     std::uint32_t n = 0;
   };
+  using Voxels = std::unordered_map<std::uint64_t, Sums>;
+  static void Append(std::vector<std::pair<std::uint64_t, const Sums*>> voxels, std::vector<ColouredPoint>* out);
   double voxel_m_;
-  size_t added_ = 0;
-  std::unordered_map<std::uint64_t, Sums> voxels_;
+  std::int64_t tile_voxels_;
+  size_t added_ = 0, num_voxels_ = 0;
+  std::map<Tile, Voxels> tiles_;
 };
 
 struct LidarMapStats {
@@ -91,27 +112,71 @@ struct LidarMapStats {
   size_t returns_used = 0, returns_vehicle = 0, returns_range = 0;
   size_t points = 0;  // after downsampling
   double seconds = 0;
+  size_t peak_voxels = 0;  // the most voxels held at once
 };
 
-struct LidarMap {
-  std::vector<ColouredPoint> points;
-  LidarMapStats stats;
+// One registered map: every scan of the dataset whose time lies within
+// `world_from_cam` (sorted by time; the pose at a scan's time is interpolated
+// between its two frames) moved by world_from_cam(t_scan) * cam_from_lidar
+// and then by `build_from_world` (e.g. the ATE alignment), voxelised in that
+// frame and written to `ply` as out_from_build * centroid.
+struct LidarMapSpec {
+  const io::Trajectory* world_from_cam = nullptr;
+  geometry::Sim3d build_from_world;
+  // Colour: the return projected into the panorama of the trajectory's frame
+  // nearest in time, unless `usable` (CV_8U, 0 = the ego vehicle) marks the
+  // pixel; grey otherwise.
+  bool colour = true;
+  std::filesystem::path ply;
+  std::string comment;
+  geometry::Sim3d out_from_build;
 };
 
-// Every scan of `dataset` whose time lies within `world_from_cam` (sorted by
-// time; the pose at a scan's time is interpolated between its two frames),
-// moved by world_from_cam(t_scan) * cam_from_lidar and then by
-// `out_from_world` (e.g. the ATE alignment). Colour: the return projected
-// into the panorama of the trajectory's frame nearest in time, unless
-// `usable` (CV_8U, 0 = the ego vehicle) marks the pixel.
-LidarMap BuildLidarMap(const io::YutoDataset& dataset, const io::Trajectory& world_from_cam,
-                       const LidarMapOptions& options, const geometry::Sim3d& out_from_world,
-                       const cv::Mat& usable = cv::Mat(), bool colour = true);
+struct LidarMapsResult {
+  std::vector<LidarMapStats> stats;        // per spec
+  std::optional<eval::CloudDistance> c2c;  // map 0 against map 1, when asked
+};
+
+// Builds the maps of `specs` in one pass over the scans, each scan read once.
+// A tile is written as soon as no later scan of any map can reach it
+// (max_range_m around each scan's camera), so memory holds the tiles around
+// the vehicle and those it comes back to, not the whole map. With
+// `distance`, maps 0 and 1 must be built in the same frame: each point of
+// map 0 is measured against map 1 (eval::AddCloudDistances) once its tile
+// and the 26 around it are final, so a nearest neighbour up to one tile
+// away is found exactly; points with no point of map 1 within their tile and
+// its neighbours are not counted. Each file is atomic: on a throw (an
+// interrupt, a bad scan) none is left.
+LidarMapsResult BuildLidarMaps(const io::YutoDataset& dataset, const std::vector<LidarMapSpec>& specs,
+                               const LidarMapOptions& options, const cv::Mat& usable = cv::Mat(),
+                               bool distance = false);
 
 // Binary little-endian PLY: x y z as double (so UTM coordinates keep their
 // millimetres), red green blue; atomic.
 // Each point is written as out_from_points * p.
 void WriteCloudPly(const std::filesystem::path& path, const std::vector<ColouredPoint>& points,
                    const std::string& comment, const geometry::Sim3d& out_from_points = geometry::Sim3d());
+
+// The same, written a point at a time: the records go to a temporary file,
+// and Commit() writes the header with their count, then them, atomically.
+// Destroyed uncommitted, it leaves no file.
+class PlyCloudWriter {
+ public:
+  PlyCloudWriter(std::filesystem::path path, std::string comment, const geometry::Sim3d& out_from_points);
+  ~PlyCloudWriter();
+  PlyCloudWriter(const PlyCloudWriter&) = delete;
+  PlyCloudWriter& operator=(const PlyCloudWriter&) = delete;
+  void Add(const ColouredPoint& q);
+  size_t count() const { return count_; }
+  void Commit();
+
+ private:
+  std::filesystem::path path_, body_;
+  std::string comment_;
+  geometry::Sim3d out_from_points_;
+  std::ofstream out_;
+  size_t count_ = 0;
+  bool committed_ = false;
+};
 
 }  // namespace hdpv::pipeline
