@@ -113,6 +113,38 @@ std::vector<ColouredPoint> VoxelAccumulator::Take(const Tile& tile) {
   return out;
 }
 
+size_t VoxelAccumulator::Spill(const Tile& tile, std::ostream& out) {
+  const auto it = tiles_.find(tile);
+  if (it == tiles_.end()) return 0;
+  for (const auto& [key, s] : it->second) {
+    out.write(reinterpret_cast<const char*>(&key), sizeof(key));
+    out.write(reinterpret_cast<const char*>(&s), sizeof(s));
+  }
+  const size_t n = it->second.size();
+  num_voxels_ -= n;
+  tiles_.erase(it);
+  return n;
+}
+
+void VoxelAccumulator::Load(const Tile& tile, std::istream& in, size_t voxels) {
+  if (voxels == 0) return;
+  Voxels& v = tiles_[tile];
+  v.reserve(v.size() + voxels);
+  for (size_t i = 0; i < voxels; ++i) {
+    std::uint64_t key = 0;
+    Sums s;
+    in.read(reinterpret_cast<char*>(&key), sizeof(key));
+    in.read(reinterpret_cast<char*>(&s), sizeof(s));
+    if (!in) throw InputError("LiDAR map: the spill file could not be read back");
+    Sums& d = v[key];
+    d.p += s.p;
+    for (int c = 0; c < 3; ++c) d.rgb[c] += s.rgb[c];
+    d.n += s.n;
+  }
+  num_voxels_ = 0;
+  for (const auto& [t, vox] : tiles_) num_voxels_ += vox.size();
+}
+
 std::vector<VoxelAccumulator::Tile> VoxelAccumulator::Tiles() const {
   std::vector<Tile> out;
   out.reserve(tiles_.size());
@@ -196,20 +228,22 @@ std::vector<Tile> Neighbourhood(const Tile& t) {
 
 // Cloud-to-cloud distance of map 0 against map 1, tile by tile: a tile's
 // points are measured once it and its neighbours are final, against map 1's
-// points in the tile grown by kMarginM.
+// points in the tile grown by kMarginM. Until then only where the tile's
+// points lie in each map's file is held; they are read back from there.
 class TiledDistance {
  public:
   static constexpr double kMarginM = 8.0;
-  explicit TiledDistance(const std::map<Tile, size_t>* last_touch) : last_touch_(last_touch) {}
+  TiledDistance(const std::map<Tile, size_t>* last_touch, PlyCloudWriter* compared, PlyCloudWriter* reference,
+                double tile_m)
+      : last_touch_(last_touch), files_{compared, reference}, tile_m_(tile_m) {}
 
-  void Flushed(const Tile& t, std::vector<Eigen::Vector3d> compared, std::vector<Eigen::Vector3d> reference) {
-    Held& h = held_[t];
-    h.compared = std::move(compared);
-    h.reference = std::move(reference);
+  // Tile t was written: its points are records [first[m], first[m] + count[m]) of file m.
+  void Flushed(const Tile& t, const std::array<size_t, 2>& first, const std::array<size_t, 2>& count) {
+    held_[t] = Held{first, count, false};
     flushed_.insert(t);
   }
   // Measures whatever became ready around `tiles` (all when everything is final).
-  void Measure(const std::vector<Tile>& tiles, bool all_final, double tile_m) {
+  void Measure(const std::vector<Tile>& tiles, bool all_final) {
     std::set<Tile> around;
     for (const Tile& t : tiles)
       for (const Tile& n : Neighbourhood(t)) around.insert(n);
@@ -224,14 +258,13 @@ class TiledDistance {
       for (const Tile& n : Neighbourhood(t)) {
         const auto r = held_.find(n);
         if (r == held_.end()) continue;
-        for (const Eigen::Vector3d& p : r->second.reference)
-          if (Near(p, t, tile_m)) reference.push_back(p);
+        for (const Eigen::Vector3d& p : Read(1, r->second))
+          if (Near(p, t)) reference.push_back(p);
       }
-      eval::AddCloudDistances(h.compared, reference, 6, &nn_, &plane_);
+      eval::AddCloudDistances(Read(0, h), reference, 6, &nn_, &plane_);
       h.measured = true;
-      std::vector<Eigen::Vector3d>().swap(h.compared);
     }
-    // A tile's reference points go once every neighbour was measured.
+    // A tile is forgotten once every neighbour was measured.
     for (const Tile& t : around) {
       const auto it = held_.find(t);
       if (it == held_.end() || !it->second.measured) continue;
@@ -247,22 +280,71 @@ class TiledDistance {
 
  private:
   struct Held {
-    std::vector<Eigen::Vector3d> compared, reference;
+    std::array<size_t, 2> first{}, count{};
     bool measured = false;
   };
   // No scan can add to it any more: written, or never reached by a scan.
   bool Final(const Tile& t) const { return flushed_.count(t) > 0 || last_touch_->count(t) == 0; }
-  static bool Near(const Eigen::Vector3d& p, const Tile& t, double tile_m) {
+  bool Near(const Eigen::Vector3d& p, const Tile& t) const {
     for (int k = 0; k < 3; ++k) {
-      const double lo = t[k] * tile_m - kMarginM, hi = (t[k] + 1) * tile_m + kMarginM;
+      const double lo = t[k] * tile_m_ - kMarginM, hi = (t[k] + 1) * tile_m_ + kMarginM;
       if (p[k] < lo || p[k] > hi) return false;
     }
     return true;
   }
+  // In the frame the maps were built in.
+  std::vector<Eigen::Vector3d> Read(size_t m, const Held& h) const {
+    std::vector<Eigen::Vector3d> p = files_[m]->ReadBack(h.first[m], h.count[m]);
+    const geometry::Sim3d build_from_out = files_[m]->out_from_points().Inverse();
+    for (Eigen::Vector3d& q : p) q = build_from_out * q;
+    return p;
+  }
   const std::map<Tile, size_t>* last_touch_;
+  std::array<PlyCloudWriter*, 2> files_;
+  double tile_m_;
   std::map<Tile, Held> held_;
   std::set<Tile> flushed_;
   eval::DistanceHistogram nn_, plane_;
+};
+
+// Voxel sums of tiles waiting for the vehicle to come back, in a file beside
+// the map (or the system's temporary folder), removed when done.
+class SpillFile {
+ public:
+  explicit SpillFile(const std::filesystem::path& beside)
+      : path_((beside.empty() ? std::filesystem::temp_directory_path() / "hdpv_lidar_map" : beside).string() +
+              ".spill-" + std::to_string(::getpid())) {}
+  ~SpillFile() {
+    file_.close();
+    std::error_code ignored;
+    std::filesystem::remove(path_, ignored);
+  }
+  size_t Save(const Tile& t, size_t map, VoxelAccumulator* voxels) {
+    Open();
+    file_.seekp(0, std::ios::end);
+    const std::streamoff at = file_.tellp();
+    const size_t n = voxels->Spill(t, file_);
+    if (!file_) throw InputError(path_.string() + ": write failed (disk full?)");
+    if (n > 0) where_[{t, map}] = {at, n};
+    return n;
+  }
+  void Load(const Tile& t, size_t map, VoxelAccumulator* voxels) {
+    const auto it = where_.find({t, map});
+    if (it == where_.end()) return;
+    file_.seekg(it->second.first);
+    voxels->Load(t, file_, it->second.second);
+    where_.erase(it);
+  }
+
+ private:
+  void Open() {
+    if (file_.is_open()) return;
+    file_.open(path_, std::ios::binary | std::ios::in | std::ios::out | std::ios::trunc);
+    if (!file_) throw InputError(path_.string() + ": cannot open for writing");
+  }
+  std::filesystem::path path_;
+  std::fstream file_;
+  std::map<std::pair<Tile, size_t>, std::pair<std::streamoff, size_t>> where_;
 };
 
 }  // namespace
@@ -295,34 +377,58 @@ LidarMapsResult BuildLidarMaps(const io::YutoDataset& dataset, const std::vector
   // The last scan that can reach each tile: every return lies within
   // max_range_m of its camera (times the build frame's scale).
   std::map<Tile, size_t> last_touch;
+  std::vector<std::vector<Tile>> leave_after(dataset.NumScans()), back_before(dataset.NumScans());
   for (size_t k = 0; k < dataset.NumScans(); ++k) {
     for (size_t m = 0; m < m_count; ++m) {
       if (!poses[m][k].valid) continue;
       const Eigen::Vector3d c = specs[m].build_from_world * poses[m][k].world_from_cam.translation;
-      const Eigen::Vector3d r = Eigen::Vector3d::Constant(specs[m].build_from_world.scale * options.max_range_m + 1e-6);
+      const double reach = specs[m].build_from_world.scale * options.max_range_m + 1e-6;
+      const Eigen::Vector3d r = Eigen::Vector3d::Constant(reach);
       const Tile lo = voxels[m].TileOf(c - r), hi = voxels[m].TileOf(c + r);
+      const double e = voxels[m].tile_m();
       for (std::int64_t z = lo[2]; z <= hi[2]; ++z)
         for (std::int64_t y = lo[1]; y <= hi[1]; ++y)
-          for (std::int64_t x = lo[0]; x <= hi[0]; ++x) last_touch[{x, y, z}] = k;
+          for (std::int64_t x = lo[0]; x <= hi[0]; ++x) {
+            // The tile's cube against the ball the scan's returns lie in
+            // (a margin of a voxel for the rounding of the tile's edges).
+            const Eigen::Vector3d cube_lo(x * e, y * e, z * e), cube_hi = cube_lo + Eigen::Vector3d::Constant(e);
+            const Eigen::Vector3d nearest = c.cwiseMax(cube_lo).cwiseMin(cube_hi);
+            if ((nearest - c).norm() > reach + options.voxel_m) continue;
+            const Tile t{x, y, z};
+            auto [it, fresh] = last_touch.emplace(t, k);
+            if (!fresh && k >= it->second + kRevisitScans) {
+              leave_after[it->second].push_back(t);  // away until k: out to the spill file meanwhile
+              back_before[k].push_back(t);
+            }
+            it->second = k;
+          }
     }
   }
+  for (auto* lists : {&leave_after, &back_before})
+    for (auto& l : *lists) {
+      std::sort(l.begin(), l.end());
+      l.erase(std::unique(l.begin(), l.end()), l.end());
+    }
+  const double tile_m = voxels.empty() ? VoxelAccumulator::kTileM : voxels.front().tile_m();
   std::vector<std::vector<Tile>> final_after(dataset.NumScans());
   for (const auto& [tile, k] : last_touch) final_after[k].push_back(tile);
-  const double tile_m = voxels.empty() ? VoxelAccumulator::kTileM : voxels.front().tile_m();
-  TiledDistance c2c(&last_touch);
+  SpillFile spill(specs.front().ply.empty() ? std::filesystem::path() : specs.front().ply);
+  HDPV_CHECK(!distance || (writers[0] && writers[1]), "the distance reads the maps back from their files");
+  TiledDistance c2c(&last_touch, writers[0].get(), distance ? writers[1].get() : nullptr, tile_m);
   const auto flush = [&](const std::vector<Tile>& tiles, bool all_final) {
     for (const Tile& t : tiles) {
-      std::vector<std::vector<Eigen::Vector3d>> positions(m_count);
+      std::array<size_t, 2> first{}, count{};
       for (size_t m = 0; m < m_count; ++m) {
+        if (m < 2 && writers[m]) first[m] = writers[m]->count();
         for (const ColouredPoint& q : voxels[m].Take(t)) {
           if (writers[m]) writers[m]->Add(q);
-          if (distance && m < 2) positions[m].push_back(q.p);
           ++result.stats[m].points;
         }
+        if (m < 2 && writers[m]) count[m] = writers[m]->count() - first[m];
       }
-      if (distance) c2c.Flushed(t, std::move(positions[0]), std::move(positions[1]));
+      if (distance) c2c.Flushed(t, first, count);
     }
-    if (distance) c2c.Measure(tiles, all_final, tile_m);
+    if (distance) c2c.Measure(tiles, all_final);
   };
 
   for (size_t k = 0; k < dataset.NumScans(); ++k) {
@@ -331,6 +437,8 @@ LidarMapsResult BuildLidarMaps(const io::YutoDataset& dataset, const std::vector
       any = any || poses[m][k].valid;
       if (!poses[m][k].valid) ++result.stats[m].scans_outside;
     }
+    for (const Tile& t : back_before[k])
+      for (size_t m = 0; m < m_count; ++m) spill.Load(t, m, &voxels[m]);
     if (any) {
       core::ThrowIfInterrupted("while building the LiDAR map");
       const io::LidarScan scan = io::ReadLidarScan(dataset.scan_path(k));
@@ -373,6 +481,8 @@ LidarMapsResult BuildLidarMaps(const io::YutoDataset& dataset, const std::vector
         result.stats[m].peak_voxels = std::max(result.stats[m].peak_voxels, voxels[m].NumVoxels());
     }
     flush(final_after[k], false);
+    for (const Tile& t : leave_after[k])
+      for (size_t m = 0; m < m_count; ++m) result.stats[m].voxels_spilled += spill.Save(t, m, &voxels[m]);
   }
   // Whatever is left (none, by the schedule) goes last, in tile order.
   std::set<Tile> left;
@@ -382,7 +492,7 @@ LidarMapsResult BuildLidarMaps(const io::YutoDataset& dataset, const std::vector
   if (distance) {
     std::vector<Tile> all;
     for (const auto& [tile, k] : last_touch) all.push_back(tile);
-    c2c.Measure(all, true, tile_m);
+    c2c.Measure(all, true);
     result.c2c = c2c.Result();
   }
   for (auto& w : writers)
@@ -404,13 +514,14 @@ PlyCloudWriter::PlyCloudWriter(std::filesystem::path path, std::string comment,
 
 PlyCloudWriter::~PlyCloudWriter() {
   out_.close();
+  reader_.close();
   std::error_code ignored;
   std::filesystem::remove(body_, ignored);
 }
 
 void PlyCloudWriter::Add(const ColouredPoint& q) {
   // Little-endian hosts only (x86-64, arm64): the bytes are written as they are.
-  char record[3 * sizeof(double) + 3];
+  char record[kRecordBytes];
   const Eigen::Vector3d p = out_from_points_ * q.p;
   std::memcpy(record, p.data(), 3 * sizeof(double));
   std::memcpy(record + 3 * sizeof(double), q.rgb.data(), 3);
@@ -418,9 +529,27 @@ void PlyCloudWriter::Add(const ColouredPoint& q) {
   ++count_;
 }
 
+std::vector<Eigen::Vector3d> PlyCloudWriter::ReadBack(size_t first, size_t n) {
+  HDPV_CHECK(first + n <= count_ && !committed_, "PlyCloudWriter::ReadBack beyond what was written");
+  std::vector<Eigen::Vector3d> p(n);
+  if (n == 0) return p;
+  out_.flush();
+  if (!reader_.is_open()) reader_.open(body_, std::ios::binary);
+  reader_.clear();
+  reader_.seekg(static_cast<std::streamoff>(first * kRecordBytes));
+  char record[kRecordBytes];
+  for (size_t i = 0; i < n; ++i) {
+    reader_.read(record, sizeof(record));
+    std::memcpy(p[i].data(), record, 3 * sizeof(double));
+  }
+  if (!out_ || !reader_) throw InputError(body_.string() + ": cannot read back what was written");
+  return p;
+}
+
 void PlyCloudWriter::Commit() {
   HDPV_CHECK(!committed_, "PlyCloudWriter committed twice");
   out_.close();
+  reader_.close();
   if (out_.fail()) throw InputError(body_.string() + ": write failed");
   std::ifstream body(body_, std::ios::binary);
   if (!body) throw InputError(body_.string() + ": cannot read back");

@@ -85,6 +85,32 @@ TEST(VoxelAccumulator, TileOfFloorsNegativeCoordinates) {
   EXPECT_EQ(acc.TileOf({-0.01, -32.0, -32.01}), (VoxelAccumulator::Tile{-1, -1, -2}));
 }
 
+TEST(VoxelAccumulator, SpilledTileComesBackTheSame) {
+  VoxelAccumulator a(0.2), b(0.2);
+  for (int i = 0; i < 500; ++i) {
+    const Eigen::Vector3d p(std::sin(0.3 * i) * 50, std::cos(0.9 * i) * 50, i * 0.002);
+    a.Add(p, Rgb{static_cast<std::uint8_t>(i), 7, 9});
+    b.Add(p, Rgb{static_cast<std::uint8_t>(i), 7, 9});
+  }
+  const auto t = a.Tiles().front();
+  std::stringstream file;
+  const size_t n = a.Spill(t, file);
+  EXPECT_GT(n, 0u);
+  EXPECT_TRUE(a.Take(t).empty());
+  a.Load(t, file, n);
+  EXPECT_EQ(a.NumVoxels(), b.NumVoxels());
+  a.Add({0.01, 0.01, 0.01}, Rgb{1, 2, 3});  // and goes on accumulating
+  b.Add({0.01, 0.01, 0.01}, Rgb{1, 2, 3});
+  const auto pa = a.Points(), pb = b.Points();
+  ASSERT_EQ(pa.size(), pb.size());
+  for (size_t i = 0; i < pa.size(); ++i) {
+    EXPECT_EQ(pa[i].p, pb[i].p) << i;
+    EXPECT_EQ(pa[i].rgb, pb[i].rgb) << i;
+  }
+  std::stringstream empty;
+  EXPECT_THROW(a.Load(t, empty, 3), InputError);  // a short file is an error, not garbage
+}
+
 TEST(LidarMapOptions, ChecksNameTheKey) {
   LidarMapOptions o;
   EXPECT_NO_THROW(o.Check());
@@ -127,9 +153,18 @@ TEST(PlyCloudWriter, NothingIsLeftUncommitted) {
   const std::filesystem::path path = ::testing::TempDir() + "hdpv_cloud_uncommitted.ply";
   std::filesystem::remove(path);
   {
-    PlyCloudWriter w(path, "never committed", geometry::Sim3d());
+    const geometry::Sim3d shift(2.0, Eigen::Quaterniond::Identity(), Eigen::Vector3d(10, 0, 0));
+    PlyCloudWriter w(path, "never committed", shift);
     w.Add({{1, 2, 3}, Rgb{}});
-    EXPECT_EQ(w.count(), 1u);
+    w.Add({{-1, 0.5, 0}, Rgb{}});
+    EXPECT_EQ(w.count(), 2u);
+    // What was written can be read back while writing goes on (as written: shifted).
+    const std::vector<Eigen::Vector3d> back = w.ReadBack(1, 1);
+    ASSERT_EQ(back.size(), 1u);
+    EXPECT_EQ(back[0], Eigen::Vector3d(8, 1, 0));
+    w.Add({{0, 0, 0}, Rgb{}});
+    EXPECT_EQ(w.ReadBack(0, 3)[2], Eigen::Vector3d(10, 0, 0));
+    EXPECT_THROW(w.ReadBack(2, 2), ContractError);
   }
   EXPECT_FALSE(std::filesystem::exists(path));
   for (const auto& e : std::filesystem::directory_iterator(path.parent_path()))

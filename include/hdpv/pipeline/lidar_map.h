@@ -92,6 +92,10 @@ class VoxelAccumulator {
   double tile_m() const { return static_cast<double>(tile_voxels_) * voxel_m_; }
   // Tiles holding voxels, sorted.
   std::vector<Tile> Tiles() const;
+  // A tile's voxel sums written out as they are (it leaves the accumulator)
+  // and read back; returns how many voxels were written.
+  size_t Spill(const Tile& tile, std::ostream& out);
+  void Load(const Tile& tile, std::istream& in, size_t voxels);
 
  private:
   struct Sums {
@@ -112,7 +116,8 @@ struct LidarMapStats {
   size_t returns_used = 0, returns_vehicle = 0, returns_range = 0;
   size_t points = 0;  // after downsampling
   double seconds = 0;
-  size_t peak_voxels = 0;  // the most voxels held at once
+  size_t peak_voxels = 0;  // the most voxels held in memory at once
+  size_t voxels_spilled = 0;  // written to the spill file while their tile waited for a revisit
 };
 
 // One registered map: every scan of the dataset whose time lies within
@@ -140,13 +145,16 @@ struct LidarMapsResult {
 // Builds the maps of `specs` in one pass over the scans, each scan read once.
 // A tile is written as soon as no later scan of any map can reach it
 // (max_range_m around each scan's camera), so memory holds the tiles around
-// the vehicle and those it comes back to, not the whole map. With
+// the vehicle, not the whole map; a tile the vehicle leaves and comes back
+// to later (kRevisitScans or more scans on) waits in a spill file beside the
+// first map's file, removed at the end. With
 // `distance`, maps 0 and 1 must be built in the same frame: each point of
 // map 0 is measured against map 1 (eval::AddCloudDistances) once its tile
 // and the 26 around it are final, so a nearest neighbour up to one tile
 // away is found exactly; points with no point of map 1 within their tile and
 // its neighbours are not counted. Each file is atomic: on a throw (an
 // interrupt, a bad scan) none is left.
+constexpr size_t kRevisitScans = 50;
 LidarMapsResult BuildLidarMaps(const io::YutoDataset& dataset, const std::vector<LidarMapSpec>& specs,
                                const LidarMapOptions& options, const cv::Mat& usable = cv::Mat(),
                                bool distance = false);
@@ -168,13 +176,18 @@ class PlyCloudWriter {
   PlyCloudWriter& operator=(const PlyCloudWriter&) = delete;
   void Add(const ColouredPoint& q);
   size_t count() const { return count_; }
+  const geometry::Sim3d& out_from_points() const { return out_from_points_; }
+  // Positions (as written, out_from_points * p) of records [first, first + n).
+  std::vector<Eigen::Vector3d> ReadBack(size_t first, size_t n);
   void Commit();
 
  private:
   std::filesystem::path path_, body_;
   std::string comment_;
   geometry::Sim3d out_from_points_;
+  static constexpr size_t kRecordBytes = 3 * sizeof(double) + 3;
   std::ofstream out_;
+  std::ifstream reader_;
   size_t count_ = 0;
   bool committed_ = false;
 };
