@@ -345,6 +345,7 @@ struct LidarMapSummary {
   std::optional<eval::CloudDistance> c2c;  // estimate (ATE-aligned) to the reference-pose map
   double seconds = 0;
   double mb = 0;  // map_lidar.ply's size
+  double peak_rss_before_mb = 0;  // the run's peak before the maps were made
 };
 
 std::optional<LidarMapSummary> WriteLidarMaps(const RunOutput& out, const SlamOptions& options,
@@ -355,6 +356,7 @@ std::optional<LidarMapSummary> WriteLidarMaps(const RunOutput& out, const SlamOp
   if (!options.lidar_map.enabled || est.size() < 2) return std::nullopt;
   core::Stopwatch sw;
   LidarMapSummary r;
+  r.peak_rss_before_mb = PeakRssMb();
   const bool utm = options.output.frame == "utm";
   const std::string voxel = ", voxel " + Num(options.lidar_map.voxel_m) + " m";
   const geometry::Sim3d out_from_est(out_from_world.value_or(geometry::Rigid3d()));
@@ -407,7 +409,10 @@ std::string LidarMapJson(const std::optional<LidarMapSummary>& m) {
   j << "{\"scans\": " << m->est.scans_used << ", \"scans_outside_trajectory\": " << m->est.scans_outside
     << ", \"returns\": " << m->est.returns_used << ", \"returns_on_vehicle\": " << m->est.returns_vehicle
     << ", \"returns_out_of_range\": " << m->est.returns_range << ", \"points\": " << m->est.points
-    << ", \"file_mb\": " << Num(m->mb, 4) << ", \"seconds\": " << Num(m->seconds, 4);
+    << ", \"file_mb\": " << Num(m->mb, 4) << ", \"seconds\": " << Num(m->seconds, 4)
+    << ", \"peak_voxels\": " << m->est.peak_voxels + m->gt.peak_voxels
+    << ", \"voxels_spilled\": " << m->est.voxels_spilled + m->gt.voxels_spilled
+    << ", \"peak_rss_before_mb\": " << Num(m->peak_rss_before_mb, 4);
   if (m->c2c) {
     j << ", \"reference_points\": " << m->gt.points << ", \"c2c_median_m\": " << Num(m->c2c->median_m)
       << ", \"c2c_p95_m\": " << Num(m->c2c->p95_m) << ", \"c2c_mean_m\": " << Num(m->c2c->mean_m)
@@ -744,6 +749,7 @@ RunSummary RunSlam(RunRequest request) {
   }
 
   const double n = std::max<size_t>(1, st.frames);
+  slam.ReleaseTrackingState();
   const RunFacts facts{options,
                        slam,
                        ego,

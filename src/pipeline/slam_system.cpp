@@ -495,7 +495,17 @@ size_t SlamSystem::MovingLandmarksInMap() const {
                                            [&](LandmarkId id) { return map_.FindLandmark(id) != nullptr; }));
 }
 
+void SlamSystem::ReleaseTrackingState() {
+  loop_closer_.reset();
+  std::vector<KeyframeId> ids;
+  ids.reserve(map_.NumKeyframes());
+  for (const auto& [id, kf] : map_.keyframes()) ids.push_back(id);
+  for (const KeyframeId id : ids) map_.MutableKeyframe(id).descriptors.release();
+  released_ = true;
+}
+
 void SlamSystem::ProcessFrame(PreparedFrame prepared) {
+  HDPV_CHECK(!released_, "SlamSystem::ProcessFrame after ReleaseTrackingState");
   const io::Frame& frame = prepared.frame;
   StageTimes times;
   times.load = prepared.load_ms;

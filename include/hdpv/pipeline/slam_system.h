@@ -121,6 +121,13 @@ class SlamSystem {
 
   // Processes one frame (from Prepare), in sequence order.
   void ProcessFrame(PreparedFrame frame);
+  // After the last frame: frees what only tracking, mapping and loop closing
+  // read (the keyframes' descriptors, the place-recognition database), so
+  // that the outputs made afterwards (the LiDAR maps) reuse that memory
+  // instead of adding to it (on the 7 km seqB about 0.3 GB). The map keeps
+  // its poses, points and observations. A frame afterwards is a contract
+  // error.
+  void ReleaseTrackingState();
   // A frame that could not be read: recorded as skipped.
   void SkipFrame(size_t index, double timestamp_s);
 
@@ -187,6 +194,7 @@ class SlamSystem {
   geometry::Rigid3d cam_from_lidar_;
   std::unique_ptr<depth::Densifier> densifier_;
   std::unique_ptr<loop::LoopCloser> loop_closer_;  // null when loop closing is off
+  bool released_ = false;                          // ReleaseTrackingState() was called
   features::FeatureExtractor extractor_;
   tracking::Tracker tracker_;
   mapping::Map map_;
