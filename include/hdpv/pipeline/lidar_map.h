@@ -25,10 +25,11 @@ namespace hdpv::pipeline {
 // Config section "lidar_map".
 struct LidarMapOptions {
   bool enabled = true;
-  // One point (the centroid) per voxel of this edge. Memory and file grow
-  // with the number of voxels: on the sample's 252 m, 0.2 m makes 0.5 M
-  // points and 13 MB (0.1 m: 1.4 M, 38 MB, about 2.5x the peak memory
-  // added; docs/results.md, "Registered LiDAR map").
+  // One point (the centroid) per voxel of this edge. The file grows with
+  // the number of voxels (the sample's 252 m: 0.5 M points, 14 MB at 0.2 m);
+  // memory with those near the vehicle only, the map being written tile by
+  // tile (the 7 km seqB: 14.7 M points, at most 1.7 M voxels held;
+  // docs/results.md, "Registered LiDAR map").
   double voxel_m = 0.20;
   double min_range_m = 1.0;
   // Range noise grows with range and far returns are few per voxel: 60 m
