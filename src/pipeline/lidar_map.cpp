@@ -129,6 +129,7 @@ size_t VoxelAccumulator::Spill(const Tile& tile, std::ostream& out) {
 void VoxelAccumulator::Load(const Tile& tile, std::istream& in, size_t voxels) {
   if (voxels == 0) return;
   Voxels& v = tiles_[tile];
+  const size_t before = v.size();
   v.reserve(v.size() + voxels);
   for (size_t i = 0; i < voxels; ++i) {
     std::uint64_t key = 0;
@@ -141,8 +142,7 @@ void VoxelAccumulator::Load(const Tile& tile, std::istream& in, size_t voxels) {
     for (int c = 0; c < 3; ++c) d.rgb[c] += s.rgb[c];
     d.n += s.n;
   }
-  num_voxels_ = 0;
-  for (const auto& [t, vox] : tiles_) num_voxels_ += vox.size();
+  num_voxels_ += v.size() - before;
 }
 
 std::vector<VoxelAccumulator::Tile> VoxelAccumulator::Tiles() const {

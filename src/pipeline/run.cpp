@@ -392,8 +392,8 @@ std::optional<LidarMapSummary> WriteLidarMaps(const RunOutput& out, const SlamOp
   r.mb = std::filesystem::file_size(out.File("map_lidar.ply")) / 1e6;
   r.seconds = sw.ElapsedMs() / 1000.0;
   HDPV_LOG_INFO(
-      "LiDAR map: {} scans, {} returns -> {} points ({} on the vehicle, {} out of range; at most {} voxels held at once, {} spilled), "
-      "{:.1f} MB, {:.1f} s{}",
+      "LiDAR map: {} scans, {} returns -> {} points ({} on the vehicle, {} out of range; at most {} voxels held "
+      "at once, {} spilled), {:.1f} MB, {:.1f} s{}",
       r.est.scans_used, r.est.returns_used, r.est.points, r.est.returns_vehicle, r.est.returns_range,
       r.est.peak_voxels + r.gt.peak_voxels, r.est.voxels_spilled + r.gt.voxels_spilled,
       r.mb, r.seconds,
