@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstring>
 #include <opencv2/imgcodecs.hpp>
+#include <list>
 #include <memory>
 #include <ostream>
 #include <set>
@@ -60,18 +61,28 @@ VoxelAccumulator::Tile VoxelAccumulator::TileOf(const Eigen::Vector3d& p) const 
 
 void VoxelAccumulator::Add(const Eigen::Vector3d& p, const std::array<std::uint8_t, 3>& rgb) {
   std::uint64_t key = 0;
-  Tile tile;
+  std::array<std::int64_t, 3> index{};
   for (int k = 2; k >= 0; --k) {
     const std::int64_t i = static_cast<std::int64_t>(std::floor(p[k] / voxel_m_));
     // +-2^20 voxels: +-105 km at 0.1 m around the local origin.
     HDPV_CHECK(i >= -kHalf && i < kHalf, "point " << p.transpose() << " beyond the voxel grid's extent");
     key = (key << kBits) | (static_cast<std::uint64_t>(i + kHalf) & kMask);
-    tile[k] = FloorDiv(i, tile_voxels_);
+    index[k] = i;
   }
-  Voxels& voxels = tiles_[tile];
-  const size_t before = voxels.size();
-  Sums& s = voxels[key];
-  num_voxels_ += voxels.size() - before;
+  if (last_.sums == nullptr || key != last_.key) {
+    Tile tile;
+    for (int k = 0; k < 3; ++k) tile[k] = FloorDiv(index[k], tile_voxels_);
+    if (last_.voxels == nullptr || tile != last_.tile) {
+      last_.voxels = &tiles_[tile];
+      last_.tile = tile;
+    }
+    Voxels& voxels = *last_.voxels;
+    const size_t before = voxels.size();
+    last_.sums = &voxels[key];
+    last_.key = key;
+    num_voxels_ += voxels.size() - before;
+  }
+  Sums& s = *last_.sums;
   s.p += p;
   for (int c = 0; c < 3; ++c) s.rgb[c] += rgb[c];
   ++s.n;
@@ -110,6 +121,7 @@ std::vector<ColouredPoint> VoxelAccumulator::Take(const Tile& tile) {
   Append(std::move(voxels), &out);
   num_voxels_ -= it->second.size();
   tiles_.erase(it);
+  last_ = LastTile();
   return out;
 }
 
@@ -123,6 +135,7 @@ size_t VoxelAccumulator::Spill(const Tile& tile, std::ostream& out) {
   const size_t n = it->second.size();
   num_voxels_ -= n;
   tiles_.erase(it);
+  last_ = LastTile();
   return n;
 }
 
@@ -258,7 +271,7 @@ class TiledDistance {
       for (const Tile& n : Neighbourhood(t)) {
         const auto r = held_.find(n);
         if (r == held_.end()) continue;
-        for (const Eigen::Vector3d& p : Read(1, r->second))
+        for (const Eigen::Vector3d& p : Reference(n, r->second))
           if (Near(p, t)) reference.push_back(p);
       }
       eval::AddCloudDistances(Read(0, h), reference, 6, &nn_, &plane_);
@@ -273,9 +286,13 @@ class TiledDistance {
         const auto r = held_.find(n);
         done = done && (r != held_.end() ? r->second.measured : (all_final || Final(n)));
       }
-      if (done) held_.erase(it);
+      if (done) {
+        Forget(t);
+        held_.erase(it);
+      }
     }
   }
+  size_t reference_reads() const { return reference_reads_; }
   eval::CloudDistance Result() const { return eval::Summarise(nn_, plane_); }
 
  private:
@@ -299,10 +316,45 @@ class TiledDistance {
     for (Eigen::Vector3d& q : p) q = build_from_out * q;
     return p;
   }
+  // Map 1's points of tile t: each is wanted by up to 27 tiles, measured
+  // close together in time along the route, so the latest ones are kept
+  // (at most kCachePoints) rather than read back from the file each time.
+  const std::vector<Eigen::Vector3d>& Reference(const Tile& t, const Held& h) {
+    const auto hit = cache_.find(t);
+    if (hit != cache_.end()) {
+      recent_.splice(recent_.begin(), recent_, hit->second.second);
+      return hit->second.first;
+    }
+    ++reference_reads_;
+    std::vector<Eigen::Vector3d> p = Read(1, h);
+    while (!recent_.empty() && cached_points_ + p.size() > kCachePoints) {
+      const Tile oldest = recent_.back();
+      Forget(oldest);
+    }
+    if (p.size() > kCachePoints) {
+      uncached_ = std::move(p);
+      return uncached_;
+    }
+    cached_points_ += p.size();
+    recent_.push_front(t);
+    return cache_.emplace(t, std::make_pair(std::move(p), recent_.begin())).first->second.first;
+  }
+  void Forget(const Tile& t) {
+    const auto it = cache_.find(t);
+    if (it == cache_.end()) return;
+    cached_points_ -= it->second.first.size();
+    recent_.erase(it->second.second);
+    cache_.erase(it);
+  }
+  static constexpr size_t kCachePoints = size_t{1} << 19;  // 12 MB of positions
   const std::map<Tile, size_t>* last_touch_;
   std::array<PlyCloudWriter*, 2> files_;
   double tile_m_;
   std::map<Tile, Held> held_;
+  std::list<Tile> recent_;  // most recently used first
+  std::map<Tile, std::pair<std::vector<Eigen::Vector3d>, std::list<Tile>::iterator>> cache_;
+  std::vector<Eigen::Vector3d> uncached_;
+  size_t cached_points_ = 0, reference_reads_ = 0;
   std::set<Tile> flushed_;
   eval::DistanceHistogram nn_, plane_;
 };
@@ -477,8 +529,12 @@ LidarMapsResult BuildLidarMaps(const io::YutoDataset& dataset, const std::vector
           ++st.returns_used;
         }
       }
-      for (size_t m = 0; m < m_count; ++m)
+      size_t held = 0;
+      for (size_t m = 0; m < m_count; ++m) {
         result.stats[m].peak_voxels = std::max(result.stats[m].peak_voxels, voxels[m].NumVoxels());
+        held += voxels[m].NumVoxels();
+      }
+      result.peak_voxels = std::max(result.peak_voxels, held);
     }
     flush(final_after[k], false);
     for (const Tile& t : leave_after[k])
@@ -494,6 +550,7 @@ LidarMapsResult BuildLidarMaps(const io::YutoDataset& dataset, const std::vector
     for (const auto& [tile, k] : last_touch) all.push_back(tile);
     c2c.Measure(all, true);
     result.c2c = c2c.Result();
+    result.reference_reads = c2c.reference_reads();
   }
   for (auto& w : writers)
     if (w) w->Commit();

@@ -346,6 +346,7 @@ struct LidarMapSummary {
   double seconds = 0;
   double mb = 0;  // map_lidar.ply's size
   double peak_rss_before_mb = 0;  // the run's peak before the maps were made
+  size_t peak_voxels = 0;         // both maps together
 };
 
 std::optional<LidarMapSummary> WriteLidarMaps(const RunOutput& out, const SlamOptions& options,
@@ -389,13 +390,14 @@ std::optional<LidarMapSummary> WriteLidarMaps(const RunOutput& out, const SlamOp
   r.est = maps.stats[0];
   if (specs.size() == 2) r.gt = maps.stats[1];
   r.c2c = maps.c2c;
+  r.peak_voxels = maps.peak_voxels;
   r.mb = std::filesystem::file_size(out.File("map_lidar.ply")) / 1e6;
   r.seconds = sw.ElapsedMs() / 1000.0;
   HDPV_LOG_INFO(
       "LiDAR map: {} scans, {} returns -> {} points ({} on the vehicle, {} out of range; at most {} voxels held "
       "at once, {} spilled), {:.1f} MB, {:.1f} s{}",
       r.est.scans_used, r.est.returns_used, r.est.points, r.est.returns_vehicle, r.est.returns_range,
-      r.est.peak_voxels + r.gt.peak_voxels, r.est.voxels_spilled + r.gt.voxels_spilled,
+      r.peak_voxels, r.est.voxels_spilled + r.gt.voxels_spilled,
       r.mb, r.seconds,
       r.c2c ? fmt::format("; to the reference-pose map: median {:.3f} m, 95 % {:.3f} m", r.c2c->median_m,
                           r.c2c->p95_m)
@@ -410,7 +412,7 @@ std::string LidarMapJson(const std::optional<LidarMapSummary>& m) {
     << ", \"returns\": " << m->est.returns_used << ", \"returns_on_vehicle\": " << m->est.returns_vehicle
     << ", \"returns_out_of_range\": " << m->est.returns_range << ", \"points\": " << m->est.points
     << ", \"file_mb\": " << Num(m->mb, 4) << ", \"seconds\": " << Num(m->seconds, 4)
-    << ", \"peak_voxels\": " << m->est.peak_voxels + m->gt.peak_voxels
+    << ", \"peak_voxels\": " << m->peak_voxels
     << ", \"voxels_spilled\": " << m->est.voxels_spilled + m->gt.voxels_spilled
     << ", \"peak_rss_before_mb\": " << Num(m->peak_rss_before_mb, 4);
   if (m->c2c) {

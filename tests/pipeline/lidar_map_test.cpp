@@ -44,6 +44,36 @@ TEST(VoxelAccumulator, OrderDoesNotDependOnInsertion) {
   for (size_t i = 0; i < pa.size(); ++i) EXPECT_LT((pa[i].p - pb[i].p).norm(), 1e-12) << i;
 }
 
+// Add remembers the voxel and tile it last wrote to: a tile taken, spilled
+// or copied must not be written through that memory.
+TEST(VoxelAccumulator, RepeatedVoxelsAfterTakeSpillAndCopyLandInTheirOwnMap) {
+  VoxelAccumulator a(0.5);
+  const Eigen::Vector3d p(0.1, 0.1, 0.1);
+  a.Add(p, Rgb{100, 0, 0});
+  VoxelAccumulator b = a;  // the copy's first Add looks its voxel up afresh
+  b.Add(p, Rgb{0, 100, 0});
+  a.Add(p, Rgb{100, 0, 0});
+  ASSERT_EQ(a.Points().size(), 1u);
+  EXPECT_EQ(a.Points()[0].rgb, (Rgb{100, 0, 0}));
+  EXPECT_EQ(b.Points()[0].rgb, (Rgb{50, 50, 0}));
+  const VoxelAccumulator::Tile t = a.TileOf(p);
+  EXPECT_EQ(a.Take(t).size(), 1u);
+  a.Add(p, Rgb{0, 0, 90});  // the same voxel again: a new tile, one point
+  ASSERT_EQ(a.NumVoxels(), 1u);
+  std::vector<ColouredPoint> again = a.Take(t);
+  ASSERT_EQ(again.size(), 1u);
+  EXPECT_EQ(again[0].rgb, (Rgb{0, 0, 90}));
+  a.Add(p, Rgb{0, 0, 90});
+  std::stringstream spill;
+  EXPECT_EQ(a.Spill(t, spill), 1u);
+  a.Add(p, Rgb{0, 0, 30});  // after the spill: a fresh tile, merged on Load
+  a.Load(t, spill, 1);
+  again = a.Take(t);
+  ASSERT_EQ(again.size(), 1u);
+  EXPECT_EQ(again[0].rgb, (Rgb{0, 0, 60}));
+  EXPECT_EQ(a.NumVoxels(), 0u);
+}
+
 TEST(VoxelAccumulator, RefusesPointsBeyondItsExtent) {
   VoxelAccumulator acc(0.1);
   EXPECT_NO_THROW(acc.Add({1e5, -1e5, 0}, Rgb{}));  // +-100 km around the local origin

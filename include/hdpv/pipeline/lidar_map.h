@@ -110,6 +110,24 @@ class VoxelAccumulator {
   std::int64_t tile_voxels_;
   size_t added_ = 0, num_voxels_ = 0;
   std::map<Tile, Voxels> tiles_;
+  // A scan's consecutive returns mostly fall in one voxel, and nearly always
+  // in one tile: the lookups are skipped for them (nodes of a std::map and
+  // elements of an unordered_map stay put until erased). A copy or move
+  // starts without them, as the pointers are into the source's maps.
+  struct LastTile {
+    Tile tile{};
+    Voxels* voxels = nullptr;
+    std::uint64_t key = 0;
+    Sums* sums = nullptr;
+    LastTile() = default;
+    LastTile(const LastTile&) {}
+    LastTile& operator=(const LastTile&) {
+      voxels = nullptr;
+      sums = nullptr;
+      return *this;
+    }
+  };
+  LastTile last_;
 };
 
 struct LidarMapStats {
@@ -141,6 +159,8 @@ struct LidarMapSpec {
 struct LidarMapsResult {
   std::vector<LidarMapStats> stats;        // per spec
   std::optional<eval::CloudDistance> c2c;  // map 0 against map 1, when asked
+  size_t peak_voxels = 0;                   // of all maps together, at once
+  size_t reference_reads = 0;               // tiles of map 1 read back for the distance
 };
 
 // Builds the maps of `specs` in one pass over the scans, each scan read once.
