@@ -94,6 +94,20 @@ DenseDepth InterpolationDensifier::Densify(const SparseDepth& sparse) const {
   const int r = options_.radius_px;
   const int r2 = r * r;
   const double spread = options_.max_relative_spread;
+  const bool inverse = options_.inverse_range;
+  // inverse_range: the bearing's cosines and sines of its polar angle per row
+  // and of the longitude step per column offset.
+  std::vector<double> cos_polar(static_cast<size_t>(h)), sin_polar(static_cast<size_t>(h));
+  for (int y = 0; y < h; ++y) {
+    const double polar = (y + 0.5) * M_PI / h;
+    cos_polar[static_cast<size_t>(y)] = std::cos(polar);
+    sin_polar[static_cast<size_t>(y)] = std::sin(polar);
+  }
+  std::vector<double> cos_dlon(static_cast<size_t>(2 * r + 1)), sin_dlon(static_cast<size_t>(2 * r + 1));
+  for (int dx = -r; dx <= r; ++dx) {
+    cos_dlon[static_cast<size_t>(dx + r)] = std::cos(2 * M_PI * dx / w);
+    sin_dlon[static_cast<size_t>(dx + r)] = std::sin(2 * M_PI * dx / w);
+  }
 
   // Frame-sized scratch reused between frames of a thread (fresh pages cost
   // more than the sweeps); thread_local keeps concurrent Densify calls apart,
@@ -153,28 +167,46 @@ DenseDepth InterpolationDensifier::Densify(const SparseDepth& sparse) const {
           continue;
         }
         double zmin = self > 0 ? self : 1e30, zmax = self > 0 ? self : 0;
+        // Weighted least squares of z = a c0 + b c1 + c c2, normal equations'
+        // entries (s = sum w c0^2, sx = sum w c0 c1, ..., sz = sum w c0 z):
+        // range: c = (1, dx, dy) and z the range; inverse_range: c = the
+        // neighbour's bearing in p's frame (along p's bearing, along the
+        // longitude, along the polar angle) and z = 1 / range, so a = 1 / range at p.
         double s = 0, sx = 0, sy = 0, sxx = 0, sxy = 0, syy = 0, sz = 0, sxz = 0, syz = 0;
+        double sw = 0, swz = 0;
+        const double cp = cos_polar[static_cast<size_t>(y)], sp_ = sin_polar[static_cast<size_t>(y)];
         for (int q = 0; q < 4; ++q) {
           if (!found[q]) continue;
-          const double wq = 1.0 / nb[q].d2, dx = nb[q].dx, dy = nb[q].dy, z = nb[q].z;
-          zmin = std::min(zmin, z);
-          zmax = std::max(zmax, z);
-          s += wq; sx += wq * dx; sy += wq * dy; sz += wq * z;
-          sxx += wq * dx * dx; sxy += wq * dx * dy; syy += wq * dy * dy;
-          sxz += wq * dx * z; syz += wq * dy * z;
+          zmin = std::min<double>(zmin, nb[q].z);
+          zmax = std::max<double>(zmax, nb[q].z);
+          const double wq = 1.0 / nb[q].d2;
+          double c0 = 1, c1 = nb[q].dx, c2 = nb[q].dy, z = nb[q].z;
+          if (inverse) {
+            const size_t yy = static_cast<size_t>(y + nb[q].dy), k = static_cast<size_t>(nb[q].dx + r);
+            const double cq = cos_polar[yy], sq = sin_polar[yy];
+            c0 = sq * sp_ * cos_dlon[k] + cq * cp;
+            c1 = sq * sin_dlon[k];
+            c2 = sq * cp * cos_dlon[k] - cq * sp_;
+            z = 1.0 / nb[q].z;
+          }
+          sw += wq; swz += wq * z;
+          s += wq * c0 * c0; sx += wq * c0 * c1; sy += wq * c0 * c2; sz += wq * c0 * z;
+          sxx += wq * c1 * c1; sxy += wq * c1 * c2; syy += wq * c2 * c2;
+          sxz += wq * c1 * z; syz += wq * c2 * z;
         }
-        double value = sz / s;  // inverse-distance average (fallback)
+        double value = swz / sw;  // inverse-distance average (fallback)
         if (n >= 3) {
-          // Weighted LS plane a + b dx + c dy; Cramer's rule for a.
+          // Cramer's rule for a.
           const double det = s * (sxx * syy - sxy * sxy) - sx * (sx * syy - sxy * sy) +
                              sy * (sx * sxy - sxx * sy);
           const double scale = s * sxx * syy;
           if (std::abs(det) > 1e-9 * scale) {
-            const double det_a = sz * (sxx * syy - sxy * sxy) - sx * (sxz * syy - sxy * syz) +
-                                 sy * (sxz * sxy - sxx * syz);
-            value = std::clamp(det_a / det, zmin, zmax);
+            value = (sz * (sxx * syy - sxy * sxy) - sx * (sxz * syy - sxy * syz) +
+                     sy * (sxz * sxy - sxx * syz)) / det;
           }
         }
+        if (inverse) value = value > 0 ? 1.0 / value : zmax;
+        value = std::clamp(value, zmin, zmax);
         out_z[x] = self > 0 ? self : static_cast<float>(value);
         if (n == 4 && zmax - zmin <= spread * zmin) out_m[x] = 255;
       }

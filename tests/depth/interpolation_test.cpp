@@ -99,6 +99,63 @@ TEST(InterpolationDensifier, PlanarWallWithinSecondOrderTolerance) {
   std::printf("wall: %d OR_t pixels, worst error %.3f of the tolerance\n", inside, worst);
 }
 
+// Sparse depth of the plane n.p = d (camera frame, |n| = 1) along the tilted
+// LiDAR's rays, each sample at its pixel centre's exact range.
+SparseDepth PlaneScan(const EquirectCamera& cam, const Eigen::Vector3d& n, double d) {
+  cv::Mat range = cv::Mat::zeros(cam.height(), cam.width(), CV_32F);
+  for (const auto& ray : TiltedLidarRays(32, 1.5, 0.4, 0.6)) {
+    if (n.dot(ray) < 0.1) continue;  // grazing or behind
+    Eigen::Vector2d uv;
+    if (!cam.Project(Eigen::Vector3d(ray * (d / n.dot(ray))), &uv)) continue;
+    const int c = cam.Col(uv.x()), r = cam.Row(uv.y());
+    const Eigen::Vector3d b = cam.Unproject(Eigen::Vector2d(c + 0.5, r + 0.5));
+    if (n.dot(b) < 0.1) continue;
+    range.at<float>(r, c) = static_cast<float>(d / n.dot(b));
+  }
+  return SparseFromImage(range, cam);
+}
+
+// 1 / range is linear in the bearing on any plane, so the bearing fit
+// reproduces a facade and the road exactly (to the float ranges' rounding),
+// where the pixel fit is long by its second-order error.
+TEST(InterpolationDensifier, InverseRangeReproducesPlanesExactly) {
+  const EquirectCamera cam(512, 256);
+  const std::vector<std::pair<Eigen::Vector3d, double>> planes = {
+      {Eigen::Vector3d::UnitX(), 10.0},                          // a facade 10 m away
+      {-Eigen::Vector3d::UnitZ(), 2.6},                          // the road 2.6 m below
+      {Eigen::Vector3d(0.3, 0.5, -0.8).normalized(), 4.0}};      // a slanted one
+  for (const auto& [n, d] : planes) {
+    const SparseDepth sd = PlaneScan(cam, n, d);
+    ASSERT_GT(sd.samples.size(), 1000u);
+    InterpolationOptions opt;
+    opt.radius_px = 4;
+    opt.max_relative_spread = 1.0;
+    const DenseDepth pixels = InterpolationDensifier(opt).Densify(sd);
+    opt.inverse_range = true;
+    const DenseDepth bearings = InterpolationDensifier(opt).Densify(sd);
+    int inside = 0;
+    double bias_pixels = 0, bias_bearings = 0, worst_bearings = 0;
+    for (int y = 0; y < cam.height(); ++y)
+      for (int x = 0; x < cam.width(); ++x) {
+        if (!bearings.or_mask.at<uchar>(y, x) || !pixels.or_mask.at<uchar>(y, x)) continue;
+        if (sd.range.at<float>(y, x) > 0) continue;  // a return's own pixel
+        const Eigen::Vector3d b = cam.Unproject(Eigen::Vector2d(x + 0.5, y + 0.5));
+        const double truth = d / n.dot(b);
+        const double e = bearings.range.at<float>(y, x) / truth - 1;
+        bias_pixels += pixels.range.at<float>(y, x) / truth - 1;
+        bias_bearings += e;
+        worst_bearings = std::max(worst_bearings, std::abs(e));
+        ++inside;
+      }
+    ASSERT_GT(inside, 3000) << n.transpose();
+    EXPECT_LT(worst_bearings, 1e-5) << n.transpose();
+    EXPECT_GT(bias_pixels / inside, 1e-5) << n.transpose();  // long, as the header says
+    EXPECT_LT(std::abs(bias_bearings / inside), 1e-6) << n.transpose();
+    std::printf("plane (%.2f %.2f %.2f) %.1f m: %d pixels, mean error pixel fit %+.2e, bearing fit %+.2e\n",
+                n.x(), n.y(), n.z(), d, inside, bias_pixels / inside, bias_bearings / inside);
+  }
+}
+
 // Left half at 10 m, right half at 20 m (a discontinuity at W/2 and at the seam).
 SparseDepth StepScene(const EquirectCamera& cam, int step) {
   cv::Mat range = cv::Mat::zeros(cam.height(), cam.width(), CV_32F);

@@ -14,9 +14,15 @@
 //    least-squares plane z = a + b dx + c dy through them, weights 1 / dist^2,
 //    evaluated at p (z = a), clamped to [min, max] of the neighbours' ranges.
 //    This reproduces a range field that is linear in pixel coordinates
-//    exactly; a planar surface has a second-order error, see the test.
-//    With 1-2 neighbours (or collinear ones) it is their inverse-distance
-//    average. A pixel holding a return keeps that return's range.
+//    exactly; a planar surface has a second-order error, see the test: its
+//    range is convex across the image, so the plane through the neighbours
+//    lies above it (about +0.2-0.3 % at ORB features on the generated
+//    streets, docs/real_traits.md). With inverse_range, 1 / range is fitted
+//    as a linear function of the neighbours' 3-D bearings instead: on a
+//    plane n.p = d it is n.b / d, so any plane is reproduced exactly. With
+//    1-2 neighbours (or collinear ones) it is their inverse-distance average
+//    (of 1 / range with inverse_range). The value is clamped to [min, max]
+//    of the neighbours' ranges. A pixel holding a return keeps that return's range.
 // 3. Trust (OR_t). p is in OR_t iff all four quadrants have a neighbour and
 //    (max - min) / min of the four ranges (and p's own return, if any) is at
 //    most max_relative_spread: no trust across a depth discontinuity, nor
@@ -39,12 +45,14 @@ struct InterpolationOptions {
   int radius_px = 8;                 // max distance to a quadrant neighbour (pixels of this image)
   double max_relative_spread = 0.1;  // (max - min) / min of the neighbours' ranges inside OR_t
   bool parallel = true;              // rows in parallel; same result either way
+  bool inverse_range = false;        // fit 1 / range, linear in the 3-D bearing: exact on planes
 
   template <class V>
   void VisitFields(V& v) {
     v.Field("radius_px", radius_px, "max pixel distance to a LiDAR return in each quadrant; scale with image width");
     v.Field("max_relative_spread", max_relative_spread, "OR_t only where (max-min)/min of the 4 neighbours' ranges <= this");
     v.Field("parallel", parallel, "interpolate rows in parallel (identical results)");
+    v.Field("inverse_range", inverse_range, "fit 1 / range as linear in the bearing (exact on planes) instead of range in pixels");
   }
   void Check() const {
     core::CheckOption(radius_px >= 1 && radius_px <= 255, "radius_px", "must be in [1, 255]");
