@@ -1,5 +1,9 @@
 #include "hdpv/pipeline/slam_system.h"
 
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
+
 #include <algorithm>
 #include <opencv2/imgproc.hpp>
 
@@ -502,6 +506,13 @@ void SlamSystem::ReleaseTrackingState() {
   for (const auto& [id, kf] : map_.keyframes()) ids.push_back(id);
   for (const KeyframeId id : ids) map_.MutableKeyframe(id).descriptors.release();
   released_ = true;
+#if defined(__GLIBC__)
+  // Most of what was just freed was allocated on the feature thread, in its
+  // own malloc arena, which the main thread's later allocations (the LiDAR
+  // maps) do not draw from: without handing the free pages back, the maps
+  // add to the run's peak instead of reusing them (seqC 8.8 km: +73 MB).
+  malloc_trim(0);
+#endif
 }
 
 void SlamSystem::ProcessFrame(PreparedFrame prepared) {
