@@ -97,16 +97,17 @@ DenseDepth InterpolationDensifier::Densify(const SparseDepth& sparse) const {
   const bool inverse = options_.inverse_range;
   // inverse_range: the bearing's cosines and sines of its polar angle per row
   // and of the longitude step per column offset.
-  std::vector<double> cos_polar(static_cast<size_t>(h)), sin_polar(static_cast<size_t>(h));
-  for (int y = 0; y < h; ++y) {
-    const double polar = (y + 0.5) * M_PI / h;
-    cos_polar[static_cast<size_t>(y)] = std::cos(polar);
-    sin_polar[static_cast<size_t>(y)] = std::sin(polar);
-  }
-  std::vector<double> cos_dlon(static_cast<size_t>(2 * r + 1)), sin_dlon(static_cast<size_t>(2 * r + 1));
-  for (int dx = -r; dx <= r; ++dx) {
-    cos_dlon[static_cast<size_t>(dx + r)] = std::cos(2 * M_PI * dx / w);
-    sin_dlon[static_cast<size_t>(dx + r)] = std::sin(2 * M_PI * dx / w);
+  std::vector<double> cos_polar, sin_polar, cos_dlon, sin_dlon;
+  if (inverse) {
+    for (int y = 0; y < h; ++y) {
+      const double polar = (y + 0.5) * M_PI / h;
+      cos_polar.push_back(std::cos(polar));
+      sin_polar.push_back(std::sin(polar));
+    }
+    for (int dx = -r; dx <= r; ++dx) {
+      cos_dlon.push_back(std::cos(2 * M_PI * dx / w));
+      sin_dlon.push_back(std::sin(2 * M_PI * dx / w));
+    }
   }
 
   // Frame-sized scratch reused between frames of a thread (fresh pages cost
@@ -174,7 +175,6 @@ DenseDepth InterpolationDensifier::Densify(const SparseDepth& sparse) const {
         // longitude, along the polar angle) and z = 1 / range, so a = 1 / range at p.
         double s = 0, sx = 0, sy = 0, sxx = 0, sxy = 0, syy = 0, sz = 0, sxz = 0, syz = 0;
         double sw = 0, swz = 0;
-        const double cp = cos_polar[static_cast<size_t>(y)], sp_ = sin_polar[static_cast<size_t>(y)];
         for (int q = 0; q < 4; ++q) {
           if (!found[q]) continue;
           zmin = std::min<double>(zmin, nb[q].z);
@@ -183,6 +183,7 @@ DenseDepth InterpolationDensifier::Densify(const SparseDepth& sparse) const {
           double c0 = 1, c1 = nb[q].dx, c2 = nb[q].dy, z = nb[q].z;
           if (inverse) {
             const size_t yy = static_cast<size_t>(y + nb[q].dy), k = static_cast<size_t>(nb[q].dx + r);
+            const double cp = cos_polar[static_cast<size_t>(y)], sp_ = sin_polar[static_cast<size_t>(y)];
             const double cq = cos_polar[yy], sq = sin_polar[yy];
             c0 = sq * sp_ * cos_dlon[k] + cq * cp;
             c1 = sq * sin_dlon[k];

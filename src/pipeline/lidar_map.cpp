@@ -292,7 +292,6 @@ class TiledDistance {
       }
     }
   }
-  size_t reference_reads() const { return reference_reads_; }
   eval::CloudDistance Result() const { return eval::Summarise(nn_, plane_); }
 
  private:
@@ -325,7 +324,6 @@ class TiledDistance {
       recent_.splice(recent_.begin(), recent_, hit->second.second);
       return hit->second.first;
     }
-    ++reference_reads_;
     std::vector<Eigen::Vector3d> p = Read(1, h);
     while (!recent_.empty() && cached_points_ + p.size() > kCachePoints) {
       const Tile oldest = recent_.back();
@@ -354,7 +352,7 @@ class TiledDistance {
   std::list<Tile> recent_;  // most recently used first
   std::map<Tile, std::pair<std::vector<Eigen::Vector3d>, std::list<Tile>::iterator>> cache_;
   std::vector<Eigen::Vector3d> uncached_;
-  size_t cached_points_ = 0, reference_reads_ = 0;
+  size_t cached_points_ = 0;
   std::set<Tile> flushed_;
   eval::DistanceHistogram nn_, plane_;
 };
@@ -530,10 +528,7 @@ LidarMapsResult BuildLidarMaps(const io::YutoDataset& dataset, const std::vector
         }
       }
       size_t held = 0;
-      for (size_t m = 0; m < m_count; ++m) {
-        result.stats[m].peak_voxels = std::max(result.stats[m].peak_voxels, voxels[m].NumVoxels());
-        held += voxels[m].NumVoxels();
-      }
+      for (const VoxelAccumulator& v : voxels) held += v.NumVoxels();
       result.peak_voxels = std::max(result.peak_voxels, held);
     }
     flush(final_after[k], false);
@@ -550,7 +545,6 @@ LidarMapsResult BuildLidarMaps(const io::YutoDataset& dataset, const std::vector
     for (const auto& [tile, k] : last_touch) all.push_back(tile);
     c2c.Measure(all, true);
     result.c2c = c2c.Result();
-    result.reference_reads = c2c.reference_reads();
   }
   for (auto& w : writers)
     if (w) w->Commit();

@@ -28,21 +28,27 @@ std::vector<Eigen::Vector3d> TiltedLidarRays(int beams, double beam_step_deg, do
   return rays;
 }
 
-// Sparse depth of the wall x = wall_x (camera frame) seen along those rays.
-SparseDepth WallScan(const EquirectCamera& cam, double wall_x) {
+// Sparse depth of the plane n.p = d (camera frame, |n| = 1) along those
+// rays that meet it at a cosine of at least min_cos, each sample at its
+// pixel centre's exact range.
+SparseDepth PlaneScan(const EquirectCamera& cam, const Eigen::Vector3d& n, double d, double min_cos) {
   cv::Mat range = cv::Mat::zeros(cam.height(), cam.width(), CV_32F);
-  for (const auto& d : TiltedLidarRays(32, 1.5, 0.4, 0.6)) {
-    if (d.x() < 0.2) continue;
-    const Eigen::Vector3d p = d * (wall_x / d.x());
+  for (const auto& ray : TiltedLidarRays(32, 1.5, 0.4, 0.6)) {
+    if (n.dot(ray) < min_cos) continue;
     Eigen::Vector2d uv;
-    if (!cam.Project(p, &uv)) continue;
+    if (!cam.Project(Eigen::Vector3d(ray * (d / n.dot(ray))), &uv)) continue;
     // Snap to the pixel centre so the sample's range is exact for its pixel.
     const int c = cam.Col(uv.x()), r = cam.Row(uv.y());
     const Eigen::Vector3d b = cam.Unproject(Eigen::Vector2d(c + 0.5, r + 0.5));
-    if (b.x() <= 0) continue;
-    range.at<float>(r, c) = static_cast<float>(wall_x / b.x());
+    if (n.dot(b) <= 0) continue;
+    range.at<float>(r, c) = static_cast<float>(d / n.dot(b));
   }
   return SparseFromImage(range, cam);
+}
+
+// Sparse depth of the wall x = wall_x (camera frame) seen along those rays.
+SparseDepth WallScan(const EquirectCamera& cam, double wall_x) {
+  return PlaneScan(cam, Eigen::Vector3d::UnitX(), wall_x, 0.2);
 }
 
 TEST(InterpolationDensifier, ReproducesAFieldLinearInPixelsExactly) {
@@ -99,22 +105,6 @@ TEST(InterpolationDensifier, PlanarWallWithinSecondOrderTolerance) {
   std::printf("wall: %d OR_t pixels, worst error %.3f of the tolerance\n", inside, worst);
 }
 
-// Sparse depth of the plane n.p = d (camera frame, |n| = 1) along the tilted
-// LiDAR's rays, each sample at its pixel centre's exact range.
-SparseDepth PlaneScan(const EquirectCamera& cam, const Eigen::Vector3d& n, double d) {
-  cv::Mat range = cv::Mat::zeros(cam.height(), cam.width(), CV_32F);
-  for (const auto& ray : TiltedLidarRays(32, 1.5, 0.4, 0.6)) {
-    if (n.dot(ray) < 0.1) continue;  // grazing or behind
-    Eigen::Vector2d uv;
-    if (!cam.Project(Eigen::Vector3d(ray * (d / n.dot(ray))), &uv)) continue;
-    const int c = cam.Col(uv.x()), r = cam.Row(uv.y());
-    const Eigen::Vector3d b = cam.Unproject(Eigen::Vector2d(c + 0.5, r + 0.5));
-    if (n.dot(b) < 0.1) continue;
-    range.at<float>(r, c) = static_cast<float>(d / n.dot(b));
-  }
-  return SparseFromImage(range, cam);
-}
-
 // 1 / range is linear in the bearing on any plane, so the bearing fit
 // reproduces a facade and the road exactly (to the float ranges' rounding),
 // where the pixel fit is long by its second-order error.
@@ -125,7 +115,7 @@ TEST(InterpolationDensifier, InverseRangeReproducesPlanesExactly) {
       {-Eigen::Vector3d::UnitZ(), 2.6},                          // the road 2.6 m below
       {Eigen::Vector3d(0.3, 0.5, -0.8).normalized(), 4.0}};      // a slanted one
   for (const auto& [n, d] : planes) {
-    const SparseDepth sd = PlaneScan(cam, n, d);
+    const SparseDepth sd = PlaneScan(cam, n, d, 0.1);
     ASSERT_GT(sd.samples.size(), 1000u);
     InterpolationOptions opt;
     opt.radius_px = 4;

@@ -135,7 +135,6 @@ struct LidarMapStats {
   size_t returns_used = 0, returns_vehicle = 0, returns_range = 0;
   size_t points = 0;  // after downsampling
   double seconds = 0;
-  size_t peak_voxels = 0;  // the most voxels held in memory at once
   size_t voxels_spilled = 0;  // written to the spill file while their tile waited for a revisit
 };
 
@@ -159,8 +158,7 @@ struct LidarMapSpec {
 struct LidarMapsResult {
   std::vector<LidarMapStats> stats;        // per spec
   std::optional<eval::CloudDistance> c2c;  // map 0 against map 1, when asked
-  size_t peak_voxels = 0;                   // of all maps together, at once
-  size_t reference_reads = 0;               // tiles of map 1 read back for the distance
+  size_t peak_voxels = 0;                   // the most voxels of all maps held in memory at once
 };
 
 // Builds the maps of `specs` in one pass over the scans, each scan read once.
