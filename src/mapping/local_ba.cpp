@@ -8,15 +8,46 @@ namespace hdpv::mapping {
 
 void LocalBAOptions::Check() const {
   core::CheckOption(max_window_keyframes >= 0, "max_window_keyframes", "must be >= 0");
+  core::CheckOption(min_window_keyframes >= 1, "min_window_keyframes", "must be >= 1");
+  core::CheckOption(max_window_keyframes == 0 || min_window_keyframes <= max_window_keyframes,
+                    "min_window_keyframes", "must be <= max_window_keyframes");
+  core::CheckOption(window_ranged_features >= 0, "window_ranged_features", "must be >= 0");
   core::CheckOption(min_shared >= 1, "min_shared", "must be >= 1");
   core::CheckOption(max_fixed_keyframes >= 0, "max_fixed_keyframes", "must be >= 0");
   core::CheckOption(max_landmark_range_m >= 0, "max_landmark_range_m", "must be >= 0");
   core::CheckSection("solver", solver);
 }
 
+namespace {
+
+int RangedLandmarkFeatures(const Keyframe& kf) {
+  int n = 0;
+  for (size_t i = 0; i < kf.landmarks.size(); ++i) n += kf.landmarks[i].Valid() && kf.ranges[i] > 0;
+  return n;
+}
+
+}  // namespace
+
+LocalWindow SelectLocalWindow(const Map& map, KeyframeId kf_id, const LocalBAOptions& options) {
+  if (options.window_ranged_features == 0) {
+    return map.GetLocalWindow(kf_id, options.max_window_keyframes, options.min_shared);
+  }
+  std::vector<KeyframeId> keyframes{kf_id};
+  int ranged = RangedLandmarkFeatures(map.keyframe(kf_id));
+  for (const auto& [id, n] : map.Covisible(kf_id, options.min_shared)) {
+    const int size = static_cast<int>(keyframes.size());
+    if (options.max_window_keyframes > 0 && size >= options.max_window_keyframes) break;
+    if (size >= options.min_window_keyframes && ranged >= options.window_ranged_features) break;
+    keyframes.push_back(id);
+    ranged += RangedLandmarkFeatures(map.keyframe(id));
+  }
+  return map.WindowOf(std::move(keyframes));
+}
+
 LocalBAStats RunLocalBundleAdjustment(Map& map, KeyframeId kf_id, const LocalBAOptions& options) {
   LocalBAStats stats;
-  const LocalWindow window = map.GetLocalWindow(kf_id, options.max_window_keyframes, options.min_shared);
+  const LocalWindow window = SelectLocalWindow(map, kf_id, options);
+  for (KeyframeId id : window.keyframes) stats.window_ranged_features += RangedLandmarkFeatures(map.keyframe(id));
   std::vector<KeyframeId> fixed = window.fixed_keyframes;
   if (options.max_fixed_keyframes > 0 && static_cast<int>(fixed.size()) > options.max_fixed_keyframes) {
     // Keep the fixed keyframes that share most landmarks with the window.

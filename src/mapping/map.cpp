@@ -245,12 +245,17 @@ std::vector<KeyframeId> Map::BestCovisible(KeyframeId kf, int n, int min_shared)
 }
 
 LocalWindow Map::GetLocalWindow(KeyframeId kf_id, int max_keyframes, int min_shared) const {
-  LocalWindow w;
-  w.keyframes.push_back(kf_id);
+  std::vector<KeyframeId> keyframes{kf_id};
   for (const auto& [id, n] : Covisible(kf_id, min_shared)) {
-    if (max_keyframes > 0 && static_cast<int>(w.keyframes.size()) >= max_keyframes) break;
-    w.keyframes.push_back(id);
+    if (max_keyframes > 0 && static_cast<int>(keyframes.size()) >= max_keyframes) break;
+    keyframes.push_back(id);
   }
+  return WindowOf(std::move(keyframes));
+}
+
+LocalWindow Map::WindowOf(std::vector<KeyframeId> keyframes) const {
+  LocalWindow w;
+  w.keyframes = std::move(keyframes);
   std::vector<KeyframeId> in_window = w.keyframes;
   std::sort(in_window.begin(), in_window.end());
   for (KeyframeId k : w.keyframes) {

@@ -493,6 +493,11 @@ std::string MetricsJson(const RunFacts& f, const RunSummary& summary, const RunE
        << ",\n  \"ego_mask\": {\"source\": \"" << f.ego_source
        << "\", \"fraction\": " << Num(f.ego ? f.ego->mask.fraction : 0.0)
        << ", \"frames_compared\": " << (f.ego ? f.ego->mask.frames_used : 0) << "}"
+       << ",\n  \"local_ba\": {\"runs\": " << st.ba_runs << ", \"mean_window_keyframes\": "
+       << Num(st.ba_runs ? static_cast<double>(st.ba_window_keyframes) / st.ba_runs : 0.0)
+       << ", \"ranged_features_per_window_keyframe\": "
+       << Num(st.ba_window_keyframes ? static_cast<double>(st.ba_window_ranged) / st.ba_window_keyframes : 0.0)
+       << "}"
        << ",\n  \"up_prior\": {\"enabled\": " << (options.mapping.up_prior.enabled ? "true" : "false")
        << ", \"keyframes_measured\": " << st.up_measured << ", \"keyframes_refused\": " << st.up_refused
        << "}"

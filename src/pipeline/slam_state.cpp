@@ -147,7 +147,7 @@ FrameSnapshot ReadSnapshot(BinaryReader* r) {
 
 // SlamStats is counters and times only, each listed here; the size check
 // stops a field added to it without a line here.
-static_assert(sizeof(SlamStats) == 6 * 8 + 6 * 8 + 7 * 8 + 7 * 8 + 3 * 8 + 2 * 4 + 2 * 8 + 5 * 8 + 5 * 8 + 7 * 8,
+static_assert(sizeof(SlamStats) == 6 * 8 + 6 * 8 + 7 * 8 + 7 * 8 + 5 * 8 + 2 * 4 + 2 * 8 + 5 * 8 + 5 * 8 + 7 * 8,
               "a field was added to SlamStats: add it to VisitStats");
 template <class S, class F>
 void VisitStats(S& s, F&& f) {
@@ -162,7 +162,7 @@ void VisitStats(S& s, F&& f) {
     f(*v);
   StageTimes& t = s.total_ms;
   for (double* v : {&t.load, &t.depth, &t.features, &t.tracking, &t.association, &t.mapping, &t.loop}) f(*v);
-  for (size_t* v : {&s.ba_runs, &s.up_measured, &s.up_refused}) f(*v);
+  for (size_t* v : {&s.ba_runs, &s.ba_window_keyframes, &s.ba_window_ranged, &s.up_measured, &s.up_refused}) f(*v);
   for (int* v : {&s.loops_detected, &s.loops_closed}) f(*v);
   for (double* v : {&s.loop_s, &s.sum_or_fraction}) f(*v);
   for (size_t* v : {&s.tracking_rejected, &s.landmarks_culled, &s.landmarks_below_road, &s.lidar_on_mask, &s.keyframes_culled,

@@ -283,8 +283,10 @@ void SlamSystem::InsertKeyframe(mapping::Keyframe frame, FrameRecord* record) {
   stats_.landmarks_triangulated += triangulated.size();
   recent_landmarks_.insert(recent_landmarks_.end(), from_depth.begin(), from_depth.end());
   recent_landmarks_.insert(recent_landmarks_.end(), triangulated.begin(), triangulated.end());
-  mapping::RunLocalBundleAdjustment(map_, kf, options_.mapping.local_ba);
+  const mapping::LocalBAStats ba = mapping::RunLocalBundleAdjustment(map_, kf, options_.mapping.local_ba);
   ++stats_.ba_runs;
+  stats_.ba_window_keyframes += static_cast<size_t>(ba.window_keyframes);
+  stats_.ba_window_ranged += static_cast<size_t>(ba.window_ranged_features);
   stats_.mapping_ms.local_ba += sw.ElapsedMs();
   sw.Reset();
   if (options_.mapping.below_road.enabled && road_below_camera_m_ > 0) {

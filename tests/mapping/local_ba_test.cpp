@@ -55,6 +55,82 @@ TEST(LocalBA, MovesPerturbedPosesBack) {
   ASSERT_NO_THROW(map.CheckConsistency());
 }
 
+// Keeps exactly `ranged` features with a range on landmarks in every keyframe.
+void KeepRanged(Map* map, int ranged) {
+  for (const auto& [id, kf] : map->keyframes()) {
+    Keyframe& k = map->MutableKeyframe(id);
+    int kept = 0;
+    for (size_t f = 0; f < k.ranges.size(); ++f) {
+      if (!k.landmarks[f].Valid() || k.ranges[f] <= 0) continue;
+      if (kept < ranged) {
+        ++kept;
+      } else {
+        k.ranges[f] = 0;
+      }
+    }
+    ASSERT_EQ(kept, ranged) << "keyframe " << id.value << " has too few ranged landmark features";
+  }
+}
+
+TEST(LocalBA, WindowGrowsUntilItHoldsTheRangedFeatures) {
+  std::mt19937 rng(63);
+  testing::Street s = testing::MakeStreet(16, 1200, 2.0, rng);
+  std::vector<LandmarkId> lm_of_point;
+  Map map = testing::MakeLinkedMap(s, 14.0, rng, &lm_of_point);
+  KeepRanged(&map, 30);
+  const KeyframeId current(15);
+  const LocalWindow fixed_size = map.GetLocalWindow(current, 10);
+  ASSERT_EQ(fixed_size.keyframes.size(), 10u);
+
+  LocalBAOptions opt;
+  opt.max_window_keyframes = 10;
+  opt.min_window_keyframes = 2;
+  // 0: the fixed-size window, landmarks and fixed keyframes included.
+  opt.window_ranged_features = 0;
+  const LocalWindow w0 = SelectLocalWindow(map, current, opt);
+  EXPECT_EQ(w0.keyframes, fixed_size.keyframes);
+  EXPECT_EQ(w0.landmarks, fixed_size.landmarks);
+  EXPECT_EQ(w0.fixed_keyframes, fixed_size.fixed_keyframes);
+  // 30 per keyframe: 100 need four keyframes (90 < 100 <= 120), in covisibility order.
+  opt.window_ranged_features = 100;
+  const LocalWindow w4 = SelectLocalWindow(map, current, opt);
+  ASSERT_EQ(w4.keyframes.size(), 4u);
+  EXPECT_TRUE(std::equal(w4.keyframes.begin(), w4.keyframes.end(), fixed_size.keyframes.begin()));
+  EXPECT_EQ(w4.keyframes, map.GetLocalWindow(current, 4).keyframes);
+  EXPECT_EQ(w4.fixed_keyframes, map.GetLocalWindow(current, 4).fixed_keyframes);
+  // Exactly 120 is enough for four too.
+  opt.window_ranged_features = 120;
+  EXPECT_EQ(SelectLocalWindow(map, current, opt).keyframes.size(), 4u);
+  opt.window_ranged_features = 121;
+  EXPECT_EQ(SelectLocalWindow(map, current, opt).keyframes.size(), 5u);
+  // The floor and the cap.
+  opt.window_ranged_features = 1;
+  EXPECT_EQ(SelectLocalWindow(map, current, opt).keyframes.size(), 2u);
+  opt.window_ranged_features = 100000;
+  EXPECT_EQ(SelectLocalWindow(map, current, opt).keyframes.size(), 10u);
+  // Fewer ranges per keyframe, a longer window for the same target.
+  KeepRanged(&map, 10);
+  opt.window_ranged_features = 100;
+  EXPECT_EQ(SelectLocalWindow(map, current, opt).keyframes.size(), 10u);
+  opt.window_ranged_features = 45;
+  const LocalBAStats st = RunLocalBundleAdjustment(map, current, opt);
+  EXPECT_EQ(st.window_keyframes, 5);
+  EXPECT_EQ(st.window_ranged_features, 50);
+}
+
+TEST(LocalBA, WindowOptionsAreChecked) {
+  LocalBAOptions opt;
+  EXPECT_NO_THROW(opt.Check());
+  opt.min_window_keyframes = 0;
+  EXPECT_THROW(opt.Check(), std::exception);
+  opt.min_window_keyframes = opt.max_window_keyframes + 1;
+  EXPECT_THROW(opt.Check(), std::exception);
+  opt.max_window_keyframes = 0;  // all covisible: any floor
+  EXPECT_NO_THROW(opt.Check());
+  opt.window_ranged_features = -1;
+  EXPECT_THROW(opt.Check(), std::exception);
+}
+
 TEST(LocalBA, RemovesOutlierObservations) {
   std::mt19937 rng(61);
   testing::Street s = testing::MakeStreet(8, 600, 2.0, rng);

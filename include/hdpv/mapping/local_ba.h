@@ -11,13 +11,21 @@
 namespace hdpv::mapping {
 
 struct LocalBAOptions {
-  // 12: with one-sided LiDAR behind the ego mask only ~7 % of a keyframe's
-  // features carry a range, and a 6-keyframe window (about 10 m at one
-  // keyframe every two frames) left rotation and scale drift; 12 cut ATE /
-  // RTE by ~20 % on the development yuto seed 11 and left the clean route
-  // within its spread, for ~10 % of the sample's frame rate
-  // (docs/real_traits.md, "Local BA window").
+  // The window is sized by the metric constraints it holds: keyframes join
+  // (most covisible first) until it has min_window_keyframes and its
+  // keyframes' features that see a landmark with a LiDAR range number
+  // window_ranged_features, up to max_window_keyframes
+  // (window_ranged_features 0: always max_window_keyframes).
+  // Why: with one-sided LiDAR behind the ego mask ~40 features of a keyframe
+  // carry a range and 12 keyframes cut ATE / RTE by ~20 % against 6 on the
+  // development yuto seed 11; with the LiDAR all round (~200-260 per
+  // keyframe) 12 made the 8.8 km seqC's scale short and doubled its ATE
+  // against 6. 800 sits between what the two windows hold on those
+  // development routes (12 x 40, 6 x 200), so each kind of rig gets its own
+  // window (docs/real_traits.md, "Local BA window").
   int max_window_keyframes = 12;  // the keyframe + its best covisible (0: all covisible)
+  int min_window_keyframes = 6;
+  int window_ranged_features = 800;
   int min_shared = 1;             // covisibility weight to join the window
   int max_fixed_keyframes = 0;    // cap on fixed keyframes, most covisible first (0: all)
   bool use_range_priors = true;   // range priors from Keyframe::ranges
@@ -39,6 +47,10 @@ struct LocalBAOptions {
   template <class V>
   void VisitFields(V& v) {
     v.Field("max_window_keyframes", max_window_keyframes, "keyframes optimised (0: all covisible)");
+    v.Field("min_window_keyframes", min_window_keyframes,
+            "fewest keyframes optimised when window_ranged_features > 0");
+    v.Field("window_ranged_features", window_ranged_features,
+            "grow the window until its landmark features with a range number this (0: max_window_keyframes)");
     v.Field("min_shared", min_shared, "shared landmarks to join the window");
     v.Field("max_fixed_keyframes", max_fixed_keyframes, "fixed keyframes kept (0: all)");
     v.Field("use_range_priors", use_range_priors, "range priors where a feature has a range");
@@ -54,6 +66,7 @@ struct LocalBAOptions {
 struct LocalBAStats {
   bool usable = false;
   int window_keyframes = 0;
+  int window_ranged_features = 0;  // the window keyframes' features on a landmark with a range
   int fixed_keyframes = 0;
   int landmarks = 0;
   int observations = 0;
@@ -62,6 +75,10 @@ struct LocalBAStats {
   int landmarks_erased = 0;  // left without observations by outlier removal, or beyond max_landmark_range_m
   double solve_s = 0.0;
 };
+
+// The keyframes local BA of keyframe optimises (see LocalBAOptions), with
+// their landmarks and the fixed keyframes that see them.
+LocalWindow SelectLocalWindow(const Map& map, KeyframeId keyframe, const LocalBAOptions& options);
 
 LocalBAStats RunLocalBundleAdjustment(Map& map, KeyframeId keyframe, const LocalBAOptions& options);
 

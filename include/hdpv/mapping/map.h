@@ -125,6 +125,9 @@ class Map {
   std::vector<KeyframeId> BestCovisible(KeyframeId kf, int n, int min_shared = 1) const;
   // kf plus up to max_keyframes - 1 covisible keyframes (0: all).
   LocalWindow GetLocalWindow(KeyframeId kf, int max_keyframes, int min_shared = 1) const;
+  // The window of these keyframes (the first is the centre): their landmarks
+  // and the keyframes outside that see them.
+  LocalWindow WindowOf(std::vector<KeyframeId> keyframes) const;
 
   // Angular sigma (rad) of feature i of kf.
   double BearingSigma(const Keyframe& kf, int feature) const;

@@ -74,6 +74,7 @@ struct SlamStats {
   tracking::DepthAssociationStats association;
   StageTimes total_ms;
   size_t ba_runs = 0;
+  size_t ba_window_keyframes = 0, ba_window_ranged = 0;  // summed over local BA runs
   size_t up_measured = 0, up_refused = 0;  // keyframes with / without an up estimate (mapping.up_prior)
   int loops_detected = 0, loops_closed = 0;
   double loop_s = 0;
