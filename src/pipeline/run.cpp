@@ -494,9 +494,9 @@ std::string MetricsJson(const RunFacts& f, const RunSummary& summary, const RunE
        << "\", \"fraction\": " << Num(f.ego ? f.ego->mask.fraction : 0.0)
        << ", \"frames_compared\": " << (f.ego ? f.ego->mask.frames_used : 0) << "}"
        << ",\n  \"local_ba\": {\"runs\": " << st.ba_runs << ", \"mean_window_keyframes\": "
-       << Num(st.ba_runs ? static_cast<double>(st.ba_window_keyframes) / st.ba_runs : 0.0)
+       << Num(st.MeanBAWindowKeyframes())
        << ", \"ranged_features_per_window_keyframe\": "
-       << Num(st.ba_window_keyframes ? static_cast<double>(st.ba_window_ranged) / st.ba_window_keyframes : 0.0)
+       << Num(st.RangedPerBAWindowKeyframe())
        << "}"
        << ",\n  \"up_prior\": {\"enabled\": " << (options.mapping.up_prior.enabled ? "true" : "false")
        << ", \"keyframes_measured\": " << st.up_measured << ", \"keyframes_refused\": " << st.up_refused
@@ -618,6 +618,8 @@ std::string ReportHtml(const RunFacts& f, const RunSummary& summary, const RunEv
            std::to_string(st.segments_merged) + "); " +
            std::to_string(st.frames_relocalised) + " / " + std::to_string(st.relocalisation_attempts)},
       {"keyframes", std::to_string(summary.keyframes)},
+      {"local BA window: mean keyframes; their features on ranged landmarks per keyframe",
+       Num(st.MeanBAWindowKeyframes(), 3) + "; " + Num(st.RangedPerBAWindowKeyframe(), 3)},
       {"features with depth (mean share per frame)", Num(f.features_with_depth, 3)},
       {"ego vehicle masked (share of the panorama)", f.ego ? Num(f.ego->mask.fraction, 3) : f.ego_source},
       {"map points", std::to_string(summary.map_points)},

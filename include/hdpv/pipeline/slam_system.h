@@ -75,6 +75,11 @@ struct SlamStats {
   StageTimes total_ms;
   size_t ba_runs = 0;
   size_t ba_window_keyframes = 0, ba_window_ranged = 0;  // summed over local BA runs
+  double MeanBAWindowKeyframes() const { return ba_runs ? static_cast<double>(ba_window_keyframes) / ba_runs : 0.0; }
+  // The window keyframes' features on a landmark with a range, per keyframe.
+  double RangedPerBAWindowKeyframe() const {
+    return ba_window_keyframes ? static_cast<double>(ba_window_ranged) / ba_window_keyframes : 0.0;
+  }
   size_t up_measured = 0, up_refused = 0;  // keyframes with / without an up estimate (mapping.up_prior)
   int loops_detected = 0, loops_closed = 0;
   double loop_s = 0;
