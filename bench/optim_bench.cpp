@@ -94,7 +94,7 @@ void BM_LocalBA(benchmark::State& state) {
   const hdpv::mapping::Map base = MakeStreetMap(10, static_cast<int>(state.range(0)), rng);
   hdpv::mapping::LocalBAOptions opt;
   opt.max_window_keyframes = 10;
-  opt.window_ranged_features = 0;  // all ten, whatever their ranges
+  opt.short_window_min_ranged = 0;  // all ten, whatever their ranges
   int observations = 0;
   for (auto _ : state) {
     state.PauseTiming();

@@ -45,7 +45,7 @@ LoopClosingOptions::LoopClosingOptions() {
   ransac.relative_threshold = 0.02;
   consistency.min_consecutive = 2;
   ba.max_window_keyframes = 20;
-  ba.window_ranged_features = 0;          // the loop's 20 keyframes whatever their ranges
+  ba.short_window_min_ranged = 0;         // the loop's 20 keyframes whatever their ranges
   ba.solver.refine_iterations = 10;       // the loop BA as measured before local BA dropped the stage
   pose_graph.solver.max_iterations = 20;  // as ORB-SLAM; the propagated correction starts it close
   // One Ceres thread: with more, each thread sums the cost and gradient of

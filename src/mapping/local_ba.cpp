@@ -8,10 +8,10 @@ namespace hdpv::mapping {
 
 void LocalBAOptions::Check() const {
   core::CheckOption(max_window_keyframes >= 0, "max_window_keyframes", "must be >= 0");
-  core::CheckOption(min_window_keyframes >= 1, "min_window_keyframes", "must be >= 1");
-  core::CheckOption(max_window_keyframes == 0 || min_window_keyframes <= max_window_keyframes,
-                    "min_window_keyframes", "must be <= max_window_keyframes");
-  core::CheckOption(window_ranged_features >= 0, "window_ranged_features", "must be >= 0");
+  core::CheckOption(short_window_keyframes >= 1, "short_window_keyframes", "must be >= 1");
+  core::CheckOption(max_window_keyframes == 0 || short_window_keyframes <= max_window_keyframes,
+                    "short_window_keyframes", "must be <= max_window_keyframes");
+  core::CheckOption(short_window_min_ranged >= 0, "short_window_min_ranged", "must be >= 0");
   core::CheckOption(min_shared >= 1, "min_shared", "must be >= 1");
   core::CheckOption(max_fixed_keyframes >= 0, "max_fixed_keyframes", "must be >= 0");
   core::CheckOption(max_landmark_range_m >= 0, "max_landmark_range_m", "must be >= 0");
@@ -29,19 +29,16 @@ int RangedLandmarkFeatures(const Keyframe& kf) {
 }  // namespace
 
 LocalWindow SelectLocalWindow(const Map& map, KeyframeId kf_id, const LocalBAOptions& options) {
-  if (options.window_ranged_features == 0) {
-    return map.GetLocalWindow(kf_id, options.max_window_keyframes, options.min_shared);
+  LocalWindow window = map.GetLocalWindow(kf_id, options.max_window_keyframes, options.min_shared);
+  if (options.short_window_min_ranged <= 0 ||
+      static_cast<int>(window.keyframes.size()) <= options.short_window_keyframes) {
+    return window;
   }
-  std::vector<KeyframeId> keyframes{kf_id};
-  int ranged = RangedLandmarkFeatures(map.keyframe(kf_id));
-  for (const auto& [id, n] : map.Covisible(kf_id, options.min_shared)) {
-    const int size = static_cast<int>(keyframes.size());
-    if (options.max_window_keyframes > 0 && size >= options.max_window_keyframes) break;
-    if (size >= options.min_window_keyframes && ranged >= options.window_ranged_features) break;
-    keyframes.push_back(id);
-    ranged += RangedLandmarkFeatures(map.keyframe(id));
-  }
-  return map.WindowOf(std::move(keyframes));
+  double ranged = 0;
+  for (KeyframeId id : window.keyframes) ranged += RangedLandmarkFeatures(map.keyframe(id));
+  if (ranged < options.short_window_min_ranged * static_cast<double>(window.keyframes.size())) return window;
+  window.keyframes.resize(static_cast<size_t>(options.short_window_keyframes));
+  return map.WindowOf(std::move(window.keyframes));
 }
 
 LocalBAStats RunLocalBundleAdjustment(Map& map, KeyframeId kf_id, const LocalBAOptions& options) {

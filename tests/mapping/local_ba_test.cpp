@@ -72,62 +72,65 @@ void KeepRanged(Map* map, int ranged) {
   }
 }
 
-TEST(LocalBA, WindowGrowsUntilItHoldsTheRangedFeatures) {
+TEST(LocalBA, ShortWindowWhereTheCandidatesCarryRanges) {
   std::mt19937 rng(63);
   testing::Street s = testing::MakeStreet(16, 1200, 2.0, rng);
   std::vector<LandmarkId> lm_of_point;
   Map map = testing::MakeLinkedMap(s, 14.0, rng, &lm_of_point);
   KeepRanged(&map, 30);
   const KeyframeId current(15);
-  const LocalWindow fixed_size = map.GetLocalWindow(current, 10);
-  ASSERT_EQ(fixed_size.keyframes.size(), 10u);
+  const LocalWindow full = map.GetLocalWindow(current, 10);
+  const LocalWindow short_window = map.GetLocalWindow(current, 4);
+  ASSERT_EQ(full.keyframes.size(), 10u);
 
   LocalBAOptions opt;
   opt.max_window_keyframes = 10;
-  opt.min_window_keyframes = 2;
-  // 0: the fixed-size window, landmarks and fixed keyframes included.
-  opt.window_ranged_features = 0;
-  const LocalWindow w0 = SelectLocalWindow(map, current, opt);
-  EXPECT_EQ(w0.keyframes, fixed_size.keyframes);
-  EXPECT_EQ(w0.landmarks, fixed_size.landmarks);
-  EXPECT_EQ(w0.fixed_keyframes, fixed_size.fixed_keyframes);
-  // 30 per keyframe: 100 need four keyframes (90 < 100 <= 120), in covisibility order.
-  opt.window_ranged_features = 100;
-  const LocalWindow w4 = SelectLocalWindow(map, current, opt);
-  ASSERT_EQ(w4.keyframes.size(), 4u);
-  EXPECT_TRUE(std::equal(w4.keyframes.begin(), w4.keyframes.end(), fixed_size.keyframes.begin()));
-  EXPECT_EQ(w4.keyframes, map.GetLocalWindow(current, 4).keyframes);
-  EXPECT_EQ(w4.fixed_keyframes, map.GetLocalWindow(current, 4).fixed_keyframes);
-  // Exactly 120 is enough for four too.
-  opt.window_ranged_features = 120;
-  EXPECT_EQ(SelectLocalWindow(map, current, opt).keyframes.size(), 4u);
-  opt.window_ranged_features = 121;
-  EXPECT_EQ(SelectLocalWindow(map, current, opt).keyframes.size(), 5u);
-  // The floor and the cap.
-  opt.window_ranged_features = 1;
-  EXPECT_EQ(SelectLocalWindow(map, current, opt).keyframes.size(), 2u);
-  opt.window_ranged_features = 100000;
-  EXPECT_EQ(SelectLocalWindow(map, current, opt).keyframes.size(), 10u);
-  // Fewer ranges per keyframe, a longer window for the same target.
-  KeepRanged(&map, 10);
-  opt.window_ranged_features = 100;
-  EXPECT_EQ(SelectLocalWindow(map, current, opt).keyframes.size(), 10u);
-  opt.window_ranged_features = 45;
+  opt.short_window_keyframes = 4;
+  auto expect_window = [&](const LocalWindow& want) {
+    const LocalWindow got = SelectLocalWindow(map, current, opt);
+    EXPECT_EQ(got.keyframes, want.keyframes);
+    EXPECT_EQ(got.landmarks, want.landmarks);
+    EXPECT_EQ(got.fixed_keyframes, want.fixed_keyframes);
+  };
+  opt.short_window_min_ranged = 0;  // never short
+  expect_window(full);
+  opt.short_window_min_ranged = 30;  // 30 per keyframe: short, the 4 most covisible
+  expect_window(short_window);
+  opt.short_window_min_ranged = 30.5;
+  expect_window(full);
+  // The mean is over the candidates, not the current keyframe alone: 90 of its
+  // ranges and 30 of each other candidate's average 36 per keyframe.
+  {
+    Keyframe& kf = map.MutableKeyframe(current);
+    int added = 0;
+    for (size_t f = 0; f < kf.ranges.size() && added < 60; ++f) {
+      if (kf.landmarks[f].Valid() && kf.ranges[f] <= 0) {
+        kf.ranges[f] = 10.0f;
+        ++added;
+      }
+    }
+    ASSERT_EQ(added, 60);
+  }
+  opt.short_window_min_ranged = 36;
+  expect_window(short_window);
+  opt.short_window_min_ranged = 36.5;
+  expect_window(full);
+  opt.short_window_min_ranged = 36;
   const LocalBAStats st = RunLocalBundleAdjustment(map, current, opt);
-  EXPECT_EQ(st.window_keyframes, 5);
-  EXPECT_EQ(st.window_ranged_features, 50);
+  EXPECT_EQ(st.window_keyframes, 4);
+  EXPECT_EQ(st.window_ranged_features, 90 + 3 * 30);
 }
 
 TEST(LocalBA, WindowOptionsAreChecked) {
   LocalBAOptions opt;
   EXPECT_NO_THROW(opt.Check());
-  opt.min_window_keyframes = 0;
+  opt.short_window_keyframes = 0;
   EXPECT_THROW(opt.Check(), std::exception);
-  opt.min_window_keyframes = opt.max_window_keyframes + 1;
+  opt.short_window_keyframes = opt.max_window_keyframes + 1;
   EXPECT_THROW(opt.Check(), std::exception);
-  opt.max_window_keyframes = 0;  // all covisible: any floor
+  opt.max_window_keyframes = 0;  // all covisible: any short window
   EXPECT_NO_THROW(opt.Check());
-  opt.window_ranged_features = -1;
+  opt.short_window_min_ranged = -1;
   EXPECT_THROW(opt.Check(), std::exception);
 }
 

@@ -11,21 +11,20 @@
 namespace hdpv::mapping {
 
 struct LocalBAOptions {
-  // The window is sized by the metric constraints it holds: keyframes join
-  // (most covisible first) until it has min_window_keyframes and its
-  // keyframes' features that see a landmark with a LiDAR range number
-  // window_ranged_features, up to max_window_keyframes
-  // (window_ranged_features 0: always max_window_keyframes).
-  // Why: with one-sided LiDAR behind the ego mask ~40 features of a keyframe
-  // carry a range and 12 keyframes cut ATE / RTE by ~20 % against 6 on the
-  // development yuto seed 11; with the LiDAR all round (~200-260 per
-  // keyframe) 12 made the 8.8 km seqC's scale short and doubled its ATE
-  // against 6. 800 sits between what the two windows hold on those
-  // development routes (12 x 40, 6 x 200), so each kind of rig gets its own
-  // window (docs/real_traits.md, "Local BA window").
+  // The window follows the rig's LiDAR cover. With one-sided LiDAR behind the
+  // ego mask ~40-55 features of a keyframe see a landmark with a range, and
+  // 12 keyframes cut ATE / RTE by ~20 % against 6 on the development yuto
+  // seed 11; with the LiDAR all round (~200-260 per keyframe) 12 made the
+  // 8.8 km seqC's scale short and doubled its ATE against 6. So where the
+  // max_window_keyframes candidates average at least short_window_min_ranged
+  // such features per keyframe, only their short_window_keyframes most
+  // covisible are optimised. 115 is the geometric mean of the two kinds of
+  // development route (46 and 225 per keyframe: yuto seed 11 with every
+  // trait and the sample, and seed 11 without; docs/real_traits.md, "Local
+  // BA window").
   int max_window_keyframes = 12;  // the keyframe + its best covisible (0: all covisible)
-  int min_window_keyframes = 6;
-  int window_ranged_features = 800;
+  int short_window_keyframes = 6;
+  double short_window_min_ranged = 115;  // per keyframe (0: never the short window)
   int min_shared = 1;             // covisibility weight to join the window
   int max_fixed_keyframes = 0;    // cap on fixed keyframes, most covisible first (0: all)
   bool use_range_priors = true;   // range priors from Keyframe::ranges
@@ -47,10 +46,10 @@ struct LocalBAOptions {
   template <class V>
   void VisitFields(V& v) {
     v.Field("max_window_keyframes", max_window_keyframes, "keyframes optimised (0: all covisible)");
-    v.Field("min_window_keyframes", min_window_keyframes,
-            "fewest keyframes optimised when window_ranged_features > 0");
-    v.Field("window_ranged_features", window_ranged_features,
-            "grow the window until its landmark features with a range number this (0: max_window_keyframes)");
+    v.Field("short_window_keyframes", short_window_keyframes,
+            "keyframes optimised where the LiDAR covers the scene (short_window_min_ranged)");
+    v.Field("short_window_min_ranged", short_window_min_ranged,
+            "mean features on ranged landmarks per candidate keyframe for the short window (0: never)");
     v.Field("min_shared", min_shared, "shared landmarks to join the window");
     v.Field("max_fixed_keyframes", max_fixed_keyframes, "fixed keyframes kept (0: all)");
     v.Field("use_range_priors", use_range_priors, "range priors where a feature has a range");
