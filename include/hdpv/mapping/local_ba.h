@@ -20,8 +20,8 @@ struct LocalBAOptions {
   // such features per keyframe, only their short_window_keyframes most
   // covisible are optimised. 115 is the geometric mean of the two kinds of
   // development route (46 and 225 per keyframe: yuto seed 11 with every
-  // trait and the sample, and seed 11 without; docs/real_traits.md, "Local
-  // BA window").
+  // trait and the sample, and seed 11 without; docs/real_traits.md, "The
+  // window follows the LiDAR's cover").
   int max_window_keyframes = 12;  // the keyframe + its best covisible (0: all covisible)
   int short_window_keyframes = 6;
   double short_window_min_ranged = 115;  // per keyframe (0: never the short window)
