@@ -18,10 +18,11 @@ struct LocalBAOptions {
   // 8.8 km seqC's scale short and doubled its ATE against 6. So where the
   // max_window_keyframes candidates average at least short_window_min_ranged
   // such features per keyframe, only their short_window_keyframes most
-  // covisible are optimised. 115 is the geometric mean of the two kinds of
-  // development route (46 and 225 per keyframe: yuto seed 11 with every
-  // trait and the sample, and seed 11 without; docs/real_traits.md, "The
-  // window follows the LiDAR's cover").
+  // covisible are optimised. 115 is the geometric mean of 50 and 265 per
+  // keyframe (the sample; seqB and seqC), counts of the two kinds of rig,
+  // not accuracy figures; the development routes alone (45 and 225) would
+  // put it at 100 (docs/real_traits.md, "The window follows the LiDAR's
+  // cover").
   int max_window_keyframes = 12;  // the keyframe + its best covisible (0: all covisible)
   int short_window_keyframes = 6;
   double short_window_min_ranged = 115;  // per keyframe (0: never the short window)
