@@ -29,16 +29,19 @@ int RangedLandmarkFeatures(const Keyframe& kf) {
 }  // namespace
 
 LocalWindow SelectLocalWindow(const Map& map, KeyframeId kf_id, const LocalBAOptions& options) {
-  LocalWindow window = map.GetLocalWindow(kf_id, options.max_window_keyframes, options.min_shared);
-  if (options.short_window_min_ranged <= 0 ||
-      static_cast<int>(window.keyframes.size()) <= options.short_window_keyframes) {
-    return window;
+  // The keyframes are chosen first and the window's landmarks gathered once.
+  const int others = options.max_window_keyframes > 0 ? options.max_window_keyframes - 1
+                                                      : std::numeric_limits<int>::max();
+  std::vector<KeyframeId> keyframes{kf_id};
+  for (KeyframeId id : map.BestCovisible(kf_id, others, options.min_shared)) keyframes.push_back(id);
+  if (options.short_window_min_ranged > 0 && static_cast<int>(keyframes.size()) > options.short_window_keyframes) {
+    double ranged = 0;
+    for (KeyframeId id : keyframes) ranged += RangedLandmarkFeatures(map.keyframe(id));
+    if (ranged >= options.short_window_min_ranged * static_cast<double>(keyframes.size())) {
+      keyframes.resize(static_cast<size_t>(options.short_window_keyframes));
+    }
   }
-  double ranged = 0;
-  for (KeyframeId id : window.keyframes) ranged += RangedLandmarkFeatures(map.keyframe(id));
-  if (ranged < options.short_window_min_ranged * static_cast<double>(window.keyframes.size())) return window;
-  window.keyframes.resize(static_cast<size_t>(options.short_window_keyframes));
-  return map.WindowOf(std::move(window.keyframes));
+  return map.WindowOf(std::move(keyframes));
 }
 
 LocalBAStats RunLocalBundleAdjustment(Map& map, KeyframeId kf_id, const LocalBAOptions& options) {
