@@ -246,6 +246,15 @@ fs::path YutoDataset::ground_truth_path() const { return impl_->gt_file; }
 
 size_t YutoDataset::NumScans() const { return impl_->scan_paths.size(); }
 
+std::vector<size_t> YutoDataset::ScansBetween(double from_s, double to_s) const {
+  const std::vector<size_t> a = PairScans(impl_->scan_times, from_s, impl_->options.max_scan_offset_s, 0);
+  const std::vector<size_t> b = PairScans(impl_->scan_times, to_s, impl_->options.max_scan_offset_s, 0);
+  std::vector<size_t> out;
+  if (a.empty() || b.empty() || b[0] < a[0]) return out;
+  for (size_t k = a[0]; k <= b[0]; ++k) out.push_back(k);
+  return out;
+}
+
 std::int64_t YutoDataset::scan_timestamp_ns(size_t k) const {
   HDPV_CHECK(k < NumScans(), "scan " << k << " of " << NumScans());
   return impl_->scan_times[k];

@@ -14,7 +14,7 @@ constexpr char kMagic[8] = {'H', 'D', 'P', 'V', 'C', 'K', 'P', 'T'};
 // sizes; 5: keyframe octaves, not keypoints; 6: float bearings and ranges, no uv;
 // 7: keyframes culled; 8, 9: map segments; 10: moving-object counts (moving_gt);
 // 11: the road's depth below the camera and landmarks found under it.
-constexpr std::uint32_t kVersion = 12;
+constexpr std::uint32_t kVersion = 13;
 // Byte order and word size of the writer: raw doubles are only portable to
 // the same kind of machine.
 constexpr std::uint32_t kLayout = 0x01020304u ^ static_cast<std::uint32_t>(sizeof(void*) << 24);

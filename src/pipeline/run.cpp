@@ -179,6 +179,13 @@ void TrackSequence(const io::YutoDataset& dataset, bool show_progress, bool pref
                    BadInputLog* bad) {
   core::Progress progress("hdpv_slam", dataset.size(), show_progress);
   slam->SetSnapshotFrames(SnapshotFrames(dataset.size()));
+  slam->SetScanReader([&dataset](double from_s, double to_s, size_t max_scans) {
+    std::vector<io::LidarScan> scans;
+    const std::vector<size_t> between = dataset.ScansBetween(from_s, to_s);
+    if (between.size() > max_scans) return scans;
+    for (const size_t k : between) scans.push_back(io::ReadLidarScan(dataset.scan_path(k)));
+    return scans;
+  });
   const std::vector<double> stamps = dataset.Timestamps();
   auto load = [&dataset, slam](size_t i) { return LoadFrame(dataset, *slam, i); };
   std::future<LoadedFrame> next;
@@ -478,6 +485,8 @@ std::string MetricsJson(const RunFacts& f, const RunSummary& summary, const RunE
        << ",\n  \"relocalisation\": {\"attempts\": " << st.relocalisation_attempts
        << ", \"frames_relocalised\": " << st.frames_relocalised
        << ", \"frames_bootstrapped\": " << st.frames_bootstrapped << "}"
+       << ",\n  \"lidar_bridge\": {\"frames_bridged\": " << st.frames_bridged
+       << ", \"refused\": " << st.bridges_refused << "}"
        << MovingObjectsJson(f.slam)
        << ",\n  \"keyframes\": " << summary.keyframes
        << ",\n  \"keyframes_culled\": " << st.keyframes_culled

@@ -147,7 +147,7 @@ FrameSnapshot ReadSnapshot(BinaryReader* r) {
 
 // SlamStats is counters and times only, each listed here; the size check
 // stops a field added to it without a line here.
-static_assert(sizeof(SlamStats) == 6 * 8 + 6 * 8 + 7 * 8 + 7 * 8 + 5 * 8 + 2 * 4 + 2 * 8 + 5 * 8 + 5 * 8 + 7 * 8,
+static_assert(sizeof(SlamStats) == 6 * 8 + 6 * 8 + 7 * 8 + 7 * 8 + 5 * 8 + 2 * 4 + 2 * 8 + 5 * 8 + 7 * 8 + 7 * 8,
               "a field was added to SlamStats: add it to VisitStats");
 template <class S, class F>
 void VisitStats(S& s, F&& f) {
@@ -167,7 +167,7 @@ void VisitStats(S& s, F&& f) {
   for (double* v : {&s.loop_s, &s.sum_or_fraction}) f(*v);
   for (size_t* v : {&s.tracking_rejected, &s.landmarks_culled, &s.landmarks_below_road, &s.lidar_on_mask, &s.keyframes_culled,
                     &s.relocalisation_attempts, &s.frames_relocalised, &s.frames_bootstrapped, &s.segments_merged,
-                    &s.segments_rejoined})
+                    &s.segments_rejoined, &s.frames_bridged, &s.bridges_refused})
     f(*v);
   MovingObjectStats& mv = s.moving;
   for (size_t* v : {&mv.frames, &mv.features, &mv.ranges, &mv.inliers, &mv.all_inliers, &mv.lidar_returns,

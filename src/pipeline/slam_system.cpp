@@ -15,6 +15,7 @@
 #include "hdpv/mapping/below_road.h"
 #include "hdpv/mapping/local_ba.h"
 #include "hdpv/mapping/point_creation.h"
+#include "hdpv/pipeline/gap_bridge.h"
 #include "hdpv/tracking/depth_association.h"
 
 namespace hdpv::pipeline {
@@ -243,7 +244,14 @@ bool SlamSystem::Initialise(mapping::Keyframe frame, const cv::Mat& image, Frame
   frames_since_keyframe_ = 0;
   initialised_ = true;
   if (stats_.segments > 0) {
-    if (loop_closer_) loop_closer_->StartSegment(kf);
+    if (loop_closer_) {
+      loop_closer_->StartSegment(kf);
+      // Placed by LiDAR odometry across the gap, the segment is joined to the
+      // map it leaves by that measurement (tenths of a metre over a turn),
+      // not by the motion model's guess: a later loop across the break is an
+      // ordinary one, spread over the edge between the two.
+      if (frame_bridged_) loop_closer_->MarkSegmentJoined(kf);
+    }
     // The map to try again: the one this segment leaves, or, when a young
     // segment is lost before it rejoined, the one that segment left.
     if (rejoin_frames_left_ == 0 || !map_.FindKeyframe(rejoin_reference_)) rejoin_reference_ = left;
@@ -455,6 +463,51 @@ std::uint64_t SlamSystem::FrameSeed(FrameId id, std::uint64_t use) const {
   return (static_cast<std::uint64_t>(options_.seed) << 32) ^ id.value ^ use;
 }
 
+std::optional<geometry::Rigid3d> SlamSystem::BridgeGap(const io::Frame& frame, const Vec6& velocity,
+                                                      const geometry::Rigid3d& predicted) {
+  const tracking::LidarBridgeOptions& o = options_.tracking.lidar_bridge;
+  if (!o.enabled || !scan_reader_ || !last_) return std::nullopt;
+  // The frames since the one last_ holds: read from none of them (skipped),
+  // or lost without starting a segment.
+  int missing = 0;
+  for (auto it = records_.rbegin(); it != records_.rend(); ++it) {
+    if (it->state != FrameState::kSkipped && (it->state != FrameState::kLost || it->keyframe)) break;
+    ++missing;
+  }
+  if (missing < o.min_missing_frames) return std::nullopt;
+  std::vector<io::LidarScan> scans;
+  std::string why;
+  try {
+    scans = scan_reader_(last_->first, frame.timestamp_s, static_cast<size_t>(o.max_scans));
+    if (scans.empty()) why = "no scan near one of the two frames, or more than max_scans between them";
+  } catch (const InputError& e) {
+    why = e.what();
+  }
+  GapBridge g;
+  if (why.empty()) {
+    g = pipeline::BridgeGap(scans, cam_from_lidar_, last_->first, last_->second, velocity, frame.timestamp_s, o);
+    why = g.why;
+  }
+  if (!g.ok) {
+    ++stats_.bridges_refused;
+    HDPV_LOG_INFO("frame {}: {} frames without a pose before it; not bridged by LiDAR odometry ({}): the motion "
+                  "model's guess stands",
+                  frame.index, missing, why);
+    return std::nullopt;
+  }
+  ++stats_.frames_bridged;
+  const Eigen::Vector3d c_bridged = g.cam_from_world.Inverse().translation;
+  const Eigen::Vector3d c_last = last_->second.Inverse().translation;
+  const double turn_deg =
+      Eigen::AngleAxisd(g.cam_from_world.rotation * last_->second.rotation.conjugate()).angle() * 180 / M_PI;
+  HDPV_LOG_INFO("frame {}: {} frames without a pose before it, bridged by LiDAR odometry over {} scans: {:.2f} m "
+                "and {:.1f} deg from the last posed frame, {:.2f} m from the motion model's guess (worst step: "
+                "{:.0f} % inliers, {:.3f} m RMS)",
+                frame.index, missing, g.steps + 1, (c_bridged - c_last).norm(), turn_deg,
+                (c_bridged - predicted.Inverse().translation).norm(), 100 * g.worst_inlier_share, g.worst_rmse_m);
+  return g.cam_from_world;
+}
+
 void SlamSystem::SkipFrame(size_t index, double timestamp_s) {
   FrameRecord r;
   r.id = FrameId(static_cast<FrameId::value_type>(index));
@@ -530,9 +583,19 @@ void SlamSystem::ProcessFrame(PreparedFrame prepared) {
   record.timestamp_s = frame.timestamp_s;
 
   Vec6 velocity;
-  const geometry::Rigid3d predicted = PredictPose(frame.timestamp_s, &velocity);
+  geometry::Rigid3d predicted = PredictPose(frame.timestamp_s, &velocity);
   FrameDepthImages images;
   mapping::Keyframe current = MakeFrame(frame, std::move(prepared.features), velocity, &times, &images);
+  core::Stopwatch bridge_sw;
+  frame_bridged_ = false;
+  if (current.NumFeatures() >= options_.tracking.min_inliers) {
+    // A frame with too few features (a black panorama) is not tracked: its guess is not needed.
+    if (const std::optional<geometry::Rigid3d> bridged = BridgeGap(frame, velocity, predicted)) {
+      predicted = *bridged;
+      frame_bridged_ = true;
+    }
+  }
+  times.tracking += bridge_sw.ElapsedMs();
   current.cam_from_world = predicted;
   record.cam_from_world = predicted;
 
@@ -584,7 +647,7 @@ void SlamSystem::ProcessFrame(PreparedFrame prepared) {
       --rejoin_frames_left_;
       Rejoin(predicted, record.id, &current, &tr);
     }
-    times.tracking = sw.ElapsedMs();
+    times.tracking += sw.ElapsedMs();
     RecordFeatureDepth(current, images, frame.image, tr.ok, &record);
     record.inliers = tr.inliers;
     if (tr.ok) stats_.tracking_rejected += static_cast<size_t>(std::max(0, tr.matches - tr.inliers));

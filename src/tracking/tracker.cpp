@@ -27,6 +27,7 @@ void TrackerOptions::Check() const {
               "min_frames_between_keyframes", "must be in [1, max_frames_between_keyframes]");
   core::CheckSection("pose", pose);
   core::CheckSection("relocalisation", relocalisation);
+  core::CheckSection("lidar_bridge", lidar_bridge);
 }
 
 Tracker::Tracker(const TrackerOptions& options) : options_(options), pose_optimizer_(options.pose) {

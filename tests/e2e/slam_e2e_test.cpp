@@ -350,6 +350,29 @@ TEST(SlamE2E, CameraDropoutRejoinsTheMap) {
   EXPECT_EQ(JsonNumber(m0, "map_segments_rejoined"), 0);
 }
 
+// A recording gap in a turn (panoramas 66-75 missing, 8.6 m and 45 deg; the
+// LiDAR scans still there): the scans across it give the next frame's pose
+// (tracking.lidar_bridge), from which it is tracked in the map again: one
+// map segment, no frame lost. From the motion model's guess (3.8 m off) the
+// run broke in two and no loop follows on this route (ATE 7.6 m).
+TEST(SlamE2E, RecordingGapInATurnIsBridgedByTheLidar) {
+  ASSERT_FALSE(Sequence().empty());
+  const fs::path seq = LinkedCopy("seq_gap", [&](size_t i, const fs::path& src, const fs::path& dst) {
+    if (i < 66 || i > 75) fs::create_symlink(src, dst);
+  });
+  const YAML::Node t = YAML::LoadFile((kSrc / "tests/regression/thresholds.yaml").string());
+  const fs::path out = kWork / "run_gap";
+  ASSERT_EQ(RunCmd(Slam(out, "", seq)), 0);
+  const std::string m = Read(out / "metrics.json");
+  EXPECT_EQ(JsonNumber(m, "frames_skipped"), 10);
+  EXPECT_EQ(JsonNumber(m, "frames_lost"), 0);
+  EXPECT_EQ(JsonNumber(m, "map_segments"), 1);
+  EXPECT_EQ(JsonNumber(m, "frames_bridged"), 1);
+  EXPECT_LE(JsonNumber(m, "ate_rmse_m"), t["ate_rmse_m"].as<double>());  // 0.207 m measured
+  EXPECT_NE(Read(out / "run.log").find("frame 76: 10 frames without a pose before it, bridged by LiDAR odometry"),
+            std::string::npos);
+}
+
 // moving_gt/ (the simulator's moving-object masks) is read for evaluation
 // only: with a mask over every whole panorama the trajectory is the one
 // without masks, byte for byte, and each count equals the run's own total

@@ -51,6 +51,10 @@ class Cli : public ::testing::Test {
     est.pop_back();
     hdpv::io::WriteKittiTrajectory(dir_ / "short.kitti", est);
   }
+  void TearDown() override {
+    std::error_code ec;
+    fs::remove_all(dir_, ec);
+  }
   fs::path dir_;
 };
 

@@ -10,18 +10,11 @@
 #include <unistd.h>
 
 #include "hdpv/core/error.h"
+#include "io_test_util.h"
 
 namespace hdpv::io {
 namespace {
 namespace fs = std::filesystem;
-
-fs::path TempDir() {
-  const fs::path d = fs::temp_directory_path() /
-                     ("hdpv_traj_test_" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()) +
-                      "_" + ::testing::UnitTest::GetInstance()->current_test_info()->name());
-  fs::create_directories(d);
-  return d;
-}
 
 void WriteText(const fs::path& p, const std::string& s) { std::ofstream(p) << s; }
 
@@ -46,7 +39,8 @@ void ExpectSame(const Trajectory& a, const Trajectory& b, double tol) {
 }
 
 TEST(TrajectoryIo, TumRoundTrip) {
-  const fs::path dir = TempDir();
+  const testing::TempDir tmp("traj");
+  const fs::path& dir = tmp.path;
   const Trajectory t = RandomTrajectory(50, 1);
   WriteTumTrajectory(dir / "t.txt", t);
   ExpectSame(ReadTumTrajectory(dir / "t.txt"), t, 1e-6);
@@ -56,7 +50,8 @@ TEST(TrajectoryIo, TumRoundTrip) {
 // UTM coordinates keep their tenth of a millimetre (9 significant digits
 // alone would round a northing of 4.8e6 m to 1 cm).
 TEST(TrajectoryIo, TumKeepsUtmCoordinatesToATenthOfAMillimetre) {
-  const fs::path dir = TempDir();
+  const testing::TempDir tmp("traj");
+  const fs::path& dir = tmp.path;
   Trajectory t = RandomTrajectory(5, 2);
   for (StampedPose& p : t) p.world_from_cam.translation += Eigen::Vector3d(631234.56789, 4851234.56789, 182.3456);
   WriteTumTrajectory(dir / "utm.txt", t);
@@ -69,7 +64,8 @@ TEST(TrajectoryIo, TumKeepsUtmCoordinatesToATenthOfAMillimetre) {
 }
 
 TEST(TrajectoryIo, TumSkipsCommentsAndBlankLinesAndNormalisesQuaternion) {
-  const fs::path dir = TempDir();
+  const testing::TempDir tmp("traj");
+  const fs::path& dir = tmp.path;
   WriteText(dir / "t.txt", "# header\n\n  # indented comment\n1.5 1 2 3 0 0 0 2\n2.5 4 5 6 0 0 1 0\n");
   const Trajectory t = ReadTumTrajectory(dir / "t.txt");
   ASSERT_EQ(t.size(), 2u);
@@ -81,7 +77,8 @@ TEST(TrajectoryIo, TumSkipsCommentsAndBlankLinesAndNormalisesQuaternion) {
 }
 
 TEST(TrajectoryIo, TumErrorsNameFileAndLine) {
-  const fs::path dir = TempDir();
+  const testing::TempDir tmp("traj");
+  const fs::path& dir = tmp.path;
   WriteText(dir / "bad.txt", "# c\n1 0 0 0 0 0 0 1\n2 0 0 0 0 0 1\n");
   try {
     ReadTumTrajectory(dir / "bad.txt");
@@ -104,7 +101,8 @@ TEST(TrajectoryIo, TumErrorsNameFileAndLine) {
 }
 
 TEST(TrajectoryIo, KittiRoundTripWithAndWithoutTimes) {
-  const fs::path dir = TempDir();
+  const testing::TempDir tmp("traj");
+  const fs::path& dir = tmp.path;
   const Trajectory t = RandomTrajectory(30, 2);
   WriteKittiTrajectory(dir / "p.txt", t, dir / "times.txt");
   ExpectSame(ReadKittiTrajectory(dir / "p.txt", dir / "times.txt"), t, 1e-6);
@@ -114,7 +112,8 @@ TEST(TrajectoryIo, KittiRoundTripWithAndWithoutTimes) {
 }
 
 TEST(TrajectoryIo, KittiErrors) {
-  const fs::path dir = TempDir();
+  const testing::TempDir tmp("traj");
+  const fs::path& dir = tmp.path;
   WriteText(dir / "p.txt", "1 0 0 0 0 1 0 0 0 0 1 0\n1 0 0 0 0 1 0 0 0 0 1\n");
   try {
     ReadKittiTrajectory(dir / "p.txt");
@@ -136,7 +135,8 @@ TEST(TrajectoryIo, KittiErrors) {
 }
 
 TEST(TrajectoryIo, WriteIntoMissingFolderFailsWithoutPartialFile) {
-  const fs::path dir = TempDir() / "no_such_dir";
+  const testing::TempDir tmp("traj");
+  const fs::path dir = tmp.path / "no_such_dir";
   EXPECT_THROW(WriteTumTrajectory(dir / "t.txt", RandomTrajectory(3, 3)), InputError);
   EXPECT_FALSE(fs::exists(dir));
 }

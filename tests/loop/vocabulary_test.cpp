@@ -22,9 +22,22 @@ std::string ReadBytes(const fs::path& p) {
   return std::string(std::istreambuf_iterator<char>(in), {});
 }
 
-fs::path TempPath(const std::string& name) {
-  return fs::path(::testing::TempDir()) / ("hdpv_loop_" + name);
-}
+// A folder of the test's own under the temp dir, removed with what the test wrote there.
+struct TempFolder {
+  fs::path dir = fs::path(::testing::TempDir()) /
+                 ("hdpv_loop_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
+  TempFolder() {
+    fs::remove_all(dir);
+    fs::create_directories(dir);
+  }
+  ~TempFolder() {
+    std::error_code ec;
+    fs::remove_all(dir, ec);
+  }
+  TempFolder(const TempFolder&) = delete;
+  TempFolder& operator=(const TempFolder&) = delete;
+  fs::path Path(const std::string& name) const { return dir / name; }
+};
 
 Descriptor Flip(Descriptor d, int bit) {
   d[bit / 64] ^= std::uint64_t{1} << (bit % 64);
@@ -82,20 +95,22 @@ TEST(Vocabulary, KMajorityFindsGroupsAndMajorityCentroids) {
 }
 
 TEST(Vocabulary, TrainingIsDeterministic) {
+  const TempFolder tmp;
   const Vocabulary a = testing::SmallVocabulary(5);
   const Vocabulary b = testing::SmallVocabulary(5);
   const Vocabulary c = testing::SmallVocabulary(6);
   EXPECT_TRUE(a == b);
   EXPECT_FALSE(a == c);
   EXPECT_GT(a.NumWords(), 300);
-  a.Save(TempPath("det_a.voc"));
-  b.Save(TempPath("det_b.voc"));
-  EXPECT_EQ(ReadBytes(TempPath("det_a.voc")), ReadBytes(TempPath("det_b.voc")));
+  a.Save(tmp.Path("det_a.voc"));
+  b.Save(tmp.Path("det_b.voc"));
+  EXPECT_EQ(ReadBytes(tmp.Path("det_a.voc")), ReadBytes(tmp.Path("det_b.voc")));
 }
 
 TEST(Vocabulary, SaveLoadRoundTrip) {
+  const TempFolder tmp;
   const Vocabulary v = testing::SmallVocabulary();
-  const fs::path p = TempPath("roundtrip.voc");
+  const fs::path p = tmp.Path("roundtrip.voc");
   v.Save(p);
   const Vocabulary w = Vocabulary::Load(p);
   EXPECT_TRUE(v == w);
@@ -115,8 +130,9 @@ TEST(Vocabulary, SaveLoadRoundTrip) {
 }
 
 TEST(Vocabulary, LoadRejectsBadFilesNamingThem) {
+  const TempFolder tmp;
   const Vocabulary v = testing::SmallVocabulary();
-  const fs::path good = TempPath("good.voc");
+  const fs::path good = tmp.Path("good.voc");
   v.Save(good);
   const std::string bytes = ReadBytes(good);
   auto expect_input_error = [](const fs::path& p, const std::string& needle) {
@@ -128,31 +144,32 @@ TEST(Vocabulary, LoadRejectsBadFilesNamingThem) {
       EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
     }
   };
-  const fs::path truncated = TempPath("truncated.voc");
+  const fs::path truncated = tmp.Path("truncated.voc");
   core::WriteFileAtomically(truncated, [&](std::ostream& os) { os << bytes.substr(0, bytes.size() - 7); });
   expect_input_error(truncated, "bytes");
-  const fs::path magic = TempPath("magic.voc");
+  const fs::path magic = tmp.Path("magic.voc");
   core::WriteFileAtomically(magic, [&](std::ostream& os) { os << "XXXX" << bytes.substr(4); });
   expect_input_error(magic, "magic");
   // A child range pointing back at the root would make Descend loop forever.
   std::string cyclic = bytes;
   const size_t root_first_child = 44 + 32;
   std::memset(&cyclic[root_first_child], 0, 4);
-  const fs::path cyc = TempPath("cyclic.voc");
+  const fs::path cyc = tmp.Path("cyclic.voc");
   core::WriteFileAtomically(cyc, [&](std::ostream& os) { os << cyclic; });
   expect_input_error(cyc, "child range");
-  expect_input_error(TempPath("missing.voc"), "cannot open");
+  expect_input_error(tmp.Path("missing.voc"), "cannot open");
 }
 
 // Found by fuzz/vocabulary_fuzz (fuzz/corpus/vocabulary/oom-word-count): a
 // header claiming 3.6e9 words sized the word table (14 GB) before any check.
 TEST(Vocabulary, LoadRejectsMoreWordsThanNodesBeforeAllocating) {
-  const fs::path good = TempPath("words_good.voc");
+  const TempFolder tmp;
+  const fs::path good = tmp.Path("words_good.voc");
   testing::SmallVocabulary().Save(good);
   std::string bytes = ReadBytes(good);
   const std::uint32_t words = 0xd8000004u;
   std::memcpy(&bytes[40], &words, 4);  // header: magic, version, k, L, iterations, seed, images, nodes, words
-  const fs::path bad = TempPath("words_bad.voc");
+  const fs::path bad = tmp.Path("words_bad.voc");
   core::WriteFileAtomically(bad, [&](std::ostream& os) { os << bytes; });
   try {
     Vocabulary::Load(bad);

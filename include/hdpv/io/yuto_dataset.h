@@ -164,6 +164,9 @@ class YutoDataset {
   // Every scan of LidarData/, sorted by time (not only those paired with a
   // selected frame): the registered LiDAR map uses them all.
   size_t NumScans() const;
+  // Scan indices from the scan nearest from_s to the scan nearest to_s, in
+  // time order (each within max_scan_offset_s of its time, else none).
+  std::vector<size_t> ScansBetween(double from_s, double to_s) const;
   std::int64_t scan_timestamp_ns(size_t k) const;
   std::filesystem::path scan_path(size_t k) const;
   // What Open left out under on_bad_frame = skip (ground-truth rows, scans,

@@ -3,6 +3,7 @@
 // densified, tracked against the map, refined by depth association, and may
 // become a keyframe (point creation, local BA, culling). Stages parallelise
 // internally; the order of operations is fixed, so a run is deterministic.
+#include <functional>
 #include <memory>
 #include <optional>
 #include <vector>
@@ -97,6 +98,8 @@ struct SlamStats {
   size_t frames_bootstrapped = 0;  // a segment's second frame accepted by tracking::Bootstrap
   size_t segments_merged = 0;  // map segments a loop joined to the one before (loop::LoopCloser::StartSegment)
   size_t segments_rejoined = 0;  // ... that tracking joined to the map it left (tracking.relocalisation.rejoin_frames)
+  // Frames after a gap posed from LiDAR odometry across it (tracking.lidar_bridge), and gaps it refused.
+  size_t frames_bridged = 0, bridges_refused = 0;
   MovingObjectStats moving;
 };
 
@@ -136,6 +139,12 @@ class SlamSystem {
   void ReleaseTrackingState();
   // A frame that could not be read: recorded as skipped.
   void SkipFrame(size_t index, double timestamp_s);
+  // The LiDAR scans from the one nearest from_s to the one nearest to_s, in
+  // time order (YutoDataset::ScansBetween), or none when there are more than
+  // max_scans; without a reader no gap is bridged (tracking.lidar_bridge).
+  // Called from ProcessFrame, on its thread; may throw InputError.
+  using ScanReader = std::function<std::vector<io::LidarScan>(double from_s, double to_s, size_t max_scans)>;
+  void SetScanReader(ScanReader reader) { scan_reader_ = std::move(reader); }
 
   const mapping::Map& map() const { return map_; }
   const std::vector<FrameRecord>& records() const { return records_; }
@@ -195,6 +204,13 @@ class SlamSystem {
   // says the frame was tracked in the young segment too, the segment moves
   // onto the old map (else it stays apart).
   bool Rejoin(const geometry::Rigid3d& predicted, FrameId id, mapping::Keyframe* frame, tracking::TrackResult* tr);
+  // After tracking.lidar_bridge.min_missing_frames frames without a pose:
+  // the frame's pose guess from LiDAR odometry across the gap, else nullopt
+  // (the motion model's guess stands).
+  std::optional<geometry::Rigid3d> BridgeGap(const io::Frame& frame, const Eigen::Matrix<double, 6, 1>& velocity,
+                                             const geometry::Rigid3d& predicted);
+  ScanReader scan_reader_;
+  bool frame_bridged_ = false;  // the frame being processed was posed by BridgeGap (not carried between frames)
 
   SlamOptions options_;
   geometry::Rigid3d cam_from_lidar_;

@@ -14,6 +14,7 @@
 #include "hdpv/features/matcher.h"
 #include "hdpv/mapping/map.h"
 #include "hdpv/optim/pose_optimizer.h"
+#include "hdpv/tracking/lidar_bridge.h"
 #include "hdpv/tracking/projection_matcher.h"
 
 namespace hdpv::tracking {
@@ -136,6 +137,7 @@ struct TrackerOptions {
   int keyframe_min_inliers = 100;         // fewer inliers: keyframe
   optim::PoseOptimizer::Options pose;
   RelocalisationOptions relocalisation;
+  LidarBridgeOptions lidar_bridge;  // the pose guess after a gap in the panoramas
 
   template <class V>
   void VisitFields(V& v) {
@@ -158,6 +160,7 @@ struct TrackerOptions {
     v.Field("keyframe_min_inliers", keyframe_min_inliers, "keyframe when inliers fall below this");
     v.Section("pose", pose);
     v.Section("relocalisation", relocalisation);
+    v.Section("lidar_bridge", lidar_bridge);
   }
   void Check() const;
 };
