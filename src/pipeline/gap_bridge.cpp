@@ -1,11 +1,13 @@
 #include "hdpv/pipeline/gap_bridge.h"
 
+#include <algorithm>
+
 namespace hdpv::pipeline {
 
 GapBridge BridgeGap(const std::vector<io::LidarScan>& scans, const geometry::Rigid3d& cam_from_lidar,
                     double t_last, const geometry::Rigid3d& cam_last_from_world,
                     const Eigen::Matrix<double, 6, 1>& velocity, double t_now,
-                    const tracking::LidarBridgeOptions& options) {
+                    const tracking::LidarBridgeOptions& options, GapBridgeCache* cache) {
   GapBridge g;
   if (scans.size() < 2) {
     g.why = std::to_string(scans.size()) + " scan(s) across the gap";
@@ -23,7 +25,16 @@ GapBridge BridgeGap(const std::vector<io::LidarScan>& scans, const geometry::Rig
   const geometry::Rigid3d guess = lidar_from_cam * cam1_from_cam0.Inverse() * cam_from_lidar;
   std::vector<const io::Cloud*> clouds;
   for (const io::LidarScan& s : scans) clouds.push_back(s.points.get());
-  const tracking::BridgeResult r = tracking::BridgeScans(clouds, guess, options);
+  std::vector<std::int64_t> scan_ns;
+  for (const io::LidarScan& s : scans) scan_ns.push_back(s.timestamp_ns);
+  const tracking::BridgeResult* known = nullptr;
+  if (cache && cache->result.ok && cache->scan_ns.size() < scan_ns.size() &&
+      std::equal(cache->scan_ns.begin(), cache->scan_ns.end(), scan_ns.begin()) &&
+      cache->first_step_guess.translation == guess.translation &&
+      cache->first_step_guess.rotation.coeffs() == guess.rotation.coeffs())
+    known = &cache->result;
+  const tracking::BridgeResult r = tracking::BridgeScans(clouds, guess, options, known);
+  if (cache && r.ok) *cache = GapBridgeCache{std::move(scan_ns), guess, r};
   if (!r.ok) {
     g.why = r.why;
     return g;

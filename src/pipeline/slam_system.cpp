@@ -485,7 +485,8 @@ std::optional<geometry::Rigid3d> SlamSystem::BridgeGap(const io::Frame& frame, c
   }
   GapBridge g;
   if (why.empty()) {
-    g = pipeline::BridgeGap(scans, cam_from_lidar_, last_->first, last_->second, velocity, frame.timestamp_s, o);
+    g = pipeline::BridgeGap(scans, cam_from_lidar_, last_->first, last_->second, velocity, frame.timestamp_s, o,
+                            &bridge_cache_);
     why = g.why;
   }
   if (!g.ok) {

@@ -142,12 +142,27 @@ ScanAlignment AlignScans(const io::Cloud& target, const io::Cloud& source,
 }
 
 BridgeResult BridgeScans(const std::vector<const io::Cloud*>& scans, const geometry::Rigid3d& first_step_guess,
-                         const LidarBridgeOptions& options) {
+                         const LidarBridgeOptions& options, const BridgeResult* known) {
   HDPV_CHECK(scans.size() >= 2, "BridgeScans needs two scans, got " << scans.size());
   BridgeResult r;
-  XyzCloud::Ptr target = Filtered(*scans[0], options);
   geometry::Rigid3d guess = first_step_guess;
-  for (size_t k = 1; k < scans.size(); ++k) {
+  size_t first = 1;
+  if (known) {
+    HDPV_CHECK(known->ok && known->alignments.size() < scans.size(),
+               "BridgeScans: the known result must be a successful one over fewer scans");
+    for (const ScanAlignment& a : known->alignments) {
+      r.first_from_last = r.first_from_last * a.target_from_source;
+      r.last_step = a.target_from_source;
+      r.worst_inlier_share = std::min(r.worst_inlier_share, a.inlier_share);
+      r.worst_rmse_m = std::max(r.worst_rmse_m, a.rmse_m);
+      r.alignments.push_back(a);
+      ++r.steps;
+      guess = a.target_from_source;
+    }
+    first = known->alignments.size() + 1;
+  }
+  XyzCloud::Ptr target = Filtered(*scans[first - 1], options);
+  for (size_t k = first; k < scans.size(); ++k) {
     XyzCloud::Ptr source = Filtered(*scans[k], options);
     pcl::KdTreeFLANN<pcl::PointXYZ> tree;
     if (!target->empty()) tree.setInputCloud(target);
@@ -170,6 +185,7 @@ BridgeResult BridgeScans(const std::vector<const io::Cloud*>& scans, const geome
     r.last_step = a.target_from_source;
     r.worst_inlier_share = std::min(r.worst_inlier_share, a.inlier_share);
     r.worst_rmse_m = std::max(r.worst_rmse_m, a.rmse_m);
+    r.alignments.push_back(a);
     ++r.steps;
     guess = a.target_from_source;
     target = std::move(source);

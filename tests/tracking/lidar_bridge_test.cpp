@@ -175,6 +175,16 @@ TEST(LidarBridge, SameScansGiveTheSameBits) {
   ASSERT_TRUE(a.ok) << a.why;
   EXPECT_EQ(a.first_from_last.translation, b.first_from_last.translation);
   EXPECT_EQ(a.first_from_last.rotation.coeffs(), b.first_from_last.rotation.coeffs());
+  // The first three scans' result reused: only the last step is registered, and the bits are the same.
+  const BridgeResult head = BridgeScans({scans[0], scans[1], scans[2]}, step, LidarBridgeOptions());
+  ASSERT_TRUE(head.ok) << head.why;
+  const BridgeResult c = BridgeScans(scans, step, LidarBridgeOptions(), &head);
+  ASSERT_TRUE(c.ok) << c.why;
+  EXPECT_EQ(c.steps, 3);
+  EXPECT_EQ(a.first_from_last.translation, c.first_from_last.translation);
+  EXPECT_EQ(a.first_from_last.rotation.coeffs(), c.first_from_last.rotation.coeffs());
+  EXPECT_EQ(a.last_step.translation, c.last_step.translation);
+  EXPECT_EQ(a.worst_rmse_m, c.worst_rmse_m);
 }
 
 TEST(LidarBridge, OptionsAreChecked) {

@@ -15,6 +15,7 @@
 #include "hdpv/loop/loop_closer.h"
 #include "hdpv/mapping/map.h"
 #include "hdpv/pipeline/frame_snapshot.h"
+#include "hdpv/pipeline/gap_bridge.h"
 #include "hdpv/pipeline/options.h"
 #include "hdpv/tracking/relocaliser.h"
 #include "hdpv/tracking/two_view.h"
@@ -211,6 +212,7 @@ class SlamSystem {
                                              const geometry::Rigid3d& predicted);
   ScanReader scan_reader_;
   bool frame_bridged_ = false;  // the frame being processed was posed by BridgeGap (not carried between frames)
+  GapBridgeCache bridge_cache_;  // changes no result (gap_bridge.h): not in SaveState
 
   SlamOptions options_;
   geometry::Rigid3d cam_from_lidar_;

@@ -90,14 +90,18 @@ struct BridgeResult {
   geometry::Rigid3d last_step;           // the last pair's scan(k) <- scan(k + 1)
   int steps = 0;                         // pairs aligned
   double worst_inlier_share = 1, worst_rmse_m = 0;
+  std::vector<ScanAlignment> alignments;  // each accepted step, in order
   std::string why;                       // when !ok: the step that failed and why
 };
 
 // Chains AlignScans over consecutive scans (in time order, at least two):
 // scan k + 1 onto scan k, each step from the previous step's estimate, the
 // first from first_step_guess (scan 0 <- scan 1); each step within
-// max_step_change_m / _deg of the one before.
+// max_step_change_m / _deg of the one before. `known`: a successful result of
+// this call on the first scans of the same list, with the same guess and
+// options (a gap bridged again one frame later): its steps are taken as they
+// are, which gives the bits a full run would.
 BridgeResult BridgeScans(const std::vector<const io::Cloud*>& scans, const geometry::Rigid3d& first_step_guess,
-                         const LidarBridgeOptions& options);
+                         const LidarBridgeOptions& options, const BridgeResult* known = nullptr);
 
 }  // namespace hdpv::tracking
