@@ -6,6 +6,7 @@
 
 #include <Eigen/Eigenvalues>
 
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 
@@ -146,19 +147,20 @@ BridgeResult BridgeScans(const std::vector<const io::Cloud*>& scans, const geome
   HDPV_CHECK(scans.size() >= 2, "BridgeScans needs two scans, got " << scans.size());
   BridgeResult r;
   geometry::Rigid3d guess = first_step_guess;
+  auto accept = [&r, &guess](const ScanAlignment& a) {
+    r.first_from_last = r.first_from_last * a.target_from_source;
+    r.last_step = a.target_from_source;
+    r.worst_inlier_share = std::min(r.worst_inlier_share, a.inlier_share);
+    r.worst_rmse_m = std::max(r.worst_rmse_m, a.rmse_m);
+    r.alignments.push_back(a);
+    ++r.steps;
+    guess = a.target_from_source;
+  };
   size_t first = 1;
   if (known) {
     HDPV_CHECK(known->ok && known->alignments.size() < scans.size(),
                "BridgeScans: the known result must be a successful one over fewer scans");
-    for (const ScanAlignment& a : known->alignments) {
-      r.first_from_last = r.first_from_last * a.target_from_source;
-      r.last_step = a.target_from_source;
-      r.worst_inlier_share = std::min(r.worst_inlier_share, a.inlier_share);
-      r.worst_rmse_m = std::max(r.worst_rmse_m, a.rmse_m);
-      r.alignments.push_back(a);
-      ++r.steps;
-      guess = a.target_from_source;
-    }
+    for (const ScanAlignment& a : known->alignments) accept(a);
     first = known->alignments.size() + 1;
   }
   XyzCloud::Ptr target = Filtered(*scans[first - 1], options);
@@ -181,13 +183,7 @@ BridgeResult BridgeScans(const std::vector<const io::Cloud*>& scans, const geome
       r.why = "scan " + std::to_string(k) + " of " + std::to_string(scans.size()) + ": " + a.why;
       return r;
     }
-    r.first_from_last = r.first_from_last * a.target_from_source;
-    r.last_step = a.target_from_source;
-    r.worst_inlier_share = std::min(r.worst_inlier_share, a.inlier_share);
-    r.worst_rmse_m = std::max(r.worst_rmse_m, a.rmse_m);
-    r.alignments.push_back(a);
-    ++r.steps;
-    guess = a.target_from_source;
+    accept(a);
     target = std::move(source);
   }
   r.ok = true;
