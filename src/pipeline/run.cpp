@@ -622,10 +622,12 @@ std::string ReportHtml(const RunFacts& f, const RunSummary& summary, const RunEv
       {"frames / tracked / lost / skipped",
        std::to_string(summary.frames) + " / " + std::to_string(est.size()) + " / " +
            std::to_string(st.frames_lost) + " / " + std::to_string(st.frames_skipped)},
-      {"map segments (joined again by tracking / by loops); lost frames relocalised / tried",
+      {"map segments (joined again by tracking / by loops); lost frames relocalised / tried; gaps bridged by "
+       "the LiDAR / refused",
        std::to_string(st.segments) + " (" + std::to_string(st.segments_rejoined) + " / " +
            std::to_string(st.segments_merged) + "); " +
-           std::to_string(st.frames_relocalised) + " / " + std::to_string(st.relocalisation_attempts)},
+           std::to_string(st.frames_relocalised) + " / " + std::to_string(st.relocalisation_attempts) + "; " +
+           std::to_string(st.frames_bridged) + " / " + std::to_string(st.bridges_refused)},
       {"keyframes", std::to_string(summary.keyframes)},
       {"local BA window: mean keyframes; their features on ranged landmarks per keyframe",
        Num(st.MeanBAWindowKeyframes(), 3) + "; " + Num(st.RangedPerBAWindowKeyframe(), 3)},

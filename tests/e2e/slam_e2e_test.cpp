@@ -371,6 +371,8 @@ TEST(SlamE2E, RecordingGapInATurnIsBridgedByTheLidar) {
   EXPECT_LE(JsonNumber(m, "ate_rmse_m"), t["ate_rmse_m"].as<double>());  // 0.207 m measured
   EXPECT_NE(Read(out / "run.log").find("frame 76: 10 frames without a pose before it, bridged by LiDAR odometry"),
             std::string::npos);
+  EXPECT_NE(Read(out / "report.html").find("gaps bridged by the LiDAR / refused</th><td>1 (0 / 0); 0 / 0; 1 / 0<"),
+            std::string::npos);
 }
 
 // moving_gt/ (the simulator's moving-object masks) is read for evaluation
