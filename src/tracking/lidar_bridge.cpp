@@ -1,13 +1,14 @@
 #include "hdpv/tracking/lidar_bridge.h"
 
-#include <pcl/filters/voxel_grid.h>
 #include <pcl/kdtree/kdtree_flann.h>
 #include <pcl/registration/gicp.h>
 
 #include <Eigen/Eigenvalues>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <cstdint>
 #include <sstream>
 
 #include "hdpv/core/error.h"
@@ -17,21 +18,32 @@ namespace {
 
 using XyzCloud = pcl::PointCloud<pcl::PointXYZ>;
 
+// One point per voxel (the centroid of its returns within the range band),
+// in voxel-key order. Written here rather than with pcl::VoxelGrid: the
+// filters library costs every run ~11 MB of resident memory at load time.
 XyzCloud::Ptr Filtered(const io::Cloud& in, const LidarBridgeOptions& o) {
-  XyzCloud::Ptr kept(new XyzCloud);
-  kept->reserve(in.size());
-  const float r0 = static_cast<float>(o.min_range_m * o.min_range_m);
-  const float r1 = static_cast<float>(o.max_range_m * o.max_range_m);
+  const double r0 = o.min_range_m * o.min_range_m, r1 = o.max_range_m * o.max_range_m;
+  const double inv = 1.0 / o.voxel_m;
+  std::vector<std::pair<std::array<std::int64_t, 3>, Eigen::Vector3d>> keyed;
+  keyed.reserve(in.size());
   for (const pcl::PointXYZI& p : in) {
-    const float r2 = p.x * p.x + p.y * p.y + p.z * p.z;
-    if (r2 >= r0 && r2 <= r1) kept->push_back(pcl::PointXYZ(p.x, p.y, p.z));
+    const Eigen::Vector3d v(p.x, p.y, p.z);
+    const double r2 = v.squaredNorm();
+    if (r2 < r0 || r2 > r1) continue;
+    keyed.push_back({{static_cast<std::int64_t>(std::floor(v.x() * inv)), static_cast<std::int64_t>(std::floor(v.y() * inv)),
+                      static_cast<std::int64_t>(std::floor(v.z() * inv))},
+                     v});
   }
+  std::stable_sort(keyed.begin(), keyed.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
   XyzCloud::Ptr out(new XyzCloud);
-  pcl::VoxelGrid<pcl::PointXYZ> grid;
-  grid.setInputCloud(kept);
-  const float leaf = static_cast<float>(o.voxel_m);
-  grid.setLeafSize(leaf, leaf, leaf);
-  grid.filter(*out);
+  for (size_t i = 0; i < keyed.size();) {
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+    size_t j = i;
+    for (; j < keyed.size() && keyed[j].first == keyed[i].first; ++j) sum += keyed[j].second;
+    const Eigen::Vector3d c = sum / static_cast<double>(j - i);
+    out->push_back(pcl::PointXYZ(static_cast<float>(c.x()), static_cast<float>(c.y()), static_cast<float>(c.z())));
+    i = j;
+  }
   return out;
 }
 
