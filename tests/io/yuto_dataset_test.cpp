@@ -136,6 +136,18 @@ TEST(YutoDataset, OpensAndPairsNearestScans) {
   EXPECT_EQ(g2->scans[2].timestamp_ns, seq.scan_ns[5]);
 }
 
+// The scans across a gap (tracking.lidar_bridge): from the one nearest the
+// first time to the one nearest the second, each within max_scan_offset_s.
+TEST(YutoDataset, ScansBetweenTwoTimes) {
+  Sequence seq;
+  const YutoDataset d = YutoDataset::Open(seq.Options());
+  EXPECT_EQ(d.ScansBetween(100.0, 100.5), std::vector<size_t>({1, 2, 3}));
+  EXPECT_EQ(d.ScansBetween(100.0, 100.0), std::vector<size_t>({1}));
+  EXPECT_EQ(d.scan_timestamp_ns(d.ScansBetween(99.9, 100.3).back()), seq.scan_ns[2]);
+  EXPECT_TRUE(d.ScansBetween(100.5, 100.0).empty());   // backwards
+  EXPECT_TRUE(d.ScansBetween(100.0, 101.05).empty());  // no scan within 0.2 s of 101.05
+}
+
 TEST(YutoDataset, GroundTruthPosesInLocalFrame) {
   Sequence seq;
   const YutoDataset d = YutoDataset::Open(seq.Options());
